@@ -1,0 +1,102 @@
+"""One set of input checks shared by every public entry point.
+
+Each check names the argument, says what it found and what it expected, and
+returns a fresh float64 array.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import DirectionError, NonFiniteError, ShapeError
+
+__all__ = ["as_vector", "as_matrix", "as_points", "as_directions", "as_finite_float"]
+
+
+def _as_float_array(value: object, name: str) -> np.ndarray:
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ShapeError(
+            f"{name} must be an array of numbers; got {type(value).__name__} that numpy cannot read as float ({exc})"
+        ) from None
+    return arr
+
+
+def _check_finite(arr: np.ndarray, name: str) -> None:
+    if not np.all(np.isfinite(arr)):
+        bad = np.argwhere(~np.isfinite(arr))[0]
+        where = ", ".join(str(int(i)) for i in bad)
+        raise NonFiniteError(f"{name} must be finite; found {arr[tuple(bad)]} at index ({where})")
+
+
+def as_finite_float(value: object, name: str) -> float:
+    """Return ``value`` as a finite float, or raise naming ``name``."""
+    arr = _as_float_array(value, name)
+    if arr.ndim != 0:
+        raise ShapeError(f"{name} must be a scalar; got an array of shape {arr.shape}")
+    _check_finite(arr, name)
+    return float(arr)
+
+
+def as_vector(value: object, name: str, length: int | None = None) -> np.ndarray:
+    """Return ``value`` as a finite 1-D float array, optionally of a given length.
+
+    Parameters
+    ----------
+    value : array_like
+        The input.
+    name : str
+        The argument name used in error messages.
+    length : int, optional
+        The required length.
+    """
+    arr = _as_float_array(value, name)
+    if arr.ndim != 1:
+        raise ShapeError(f"{name} must be 1-D; got shape {arr.shape}")
+    if length is not None and arr.shape[0] != length:
+        raise ShapeError(f"{name} has length {arr.shape[0]}; expected {length}")
+    _check_finite(arr, name)
+    return arr
+
+
+def as_matrix(value: object, name: str, *, min_rows: int = 1, min_cols: int = 1) -> np.ndarray:
+    """Return ``value`` as a finite 2-D float array with at least the given size."""
+    arr = _as_float_array(value, name)
+    if arr.ndim != 2:
+        raise ShapeError(f"{name} must be 2-D (rows x columns); got shape {arr.shape}")
+    if arr.shape[0] < min_rows:
+        raise ShapeError(f"{name} has {arr.shape[0]} rows; expected at least {min_rows}")
+    if arr.shape[1] < min_cols:
+        raise ShapeError(f"{name} has {arr.shape[1]} columns; expected at least {min_cols}")
+    _check_finite(arr, name)
+    return arr
+
+
+def as_points(value: object, k: int, name: str = "points") -> np.ndarray:
+    """Return points as a finite (n, k) float array; a single point (k,) becomes (1, k)."""
+    arr = _as_float_array(value, name)
+    if arr.ndim == 1:
+        arr = arr[None, :]
+    if arr.ndim != 2 or arr.shape[1] != k:
+        raise ShapeError(f"{name} must have shape (n, {k}) for a set in R^{k}; got shape {arr.shape}")
+    if arr.shape[0] == 0:
+        raise ShapeError(f"{name} is empty (shape {arr.shape}); expected at least one row")
+    _check_finite(arr, name)
+    return arr
+
+
+def as_directions(value: object, k: int, name: str = "directions") -> np.ndarray:
+    """Return query directions as a finite (n, k) float array with no zero-length row.
+
+    A single direction of shape (k,) is accepted and returned as shape (1, k).
+    """
+    arr = as_points(value, k, name)
+    norms = np.linalg.norm(arr, axis=1)
+    zero = np.flatnonzero(norms == 0.0)
+    if zero.size:
+        raise DirectionError(
+            f"{name} row {int(zero[0])} has zero length ({zero.size} zero row(s) in all); "
+            "every direction must be a non-zero vector"
+        )
+    return arr

@@ -1,0 +1,158 @@
+"""Direct allocation (Durham 1993): a demanded moment in, effector commands out.
+
+For a demand d (relative to the set's origin) the ray ``origin + λ d`` meets
+the boundary at λ(d).  If λ >= 1 the demand is attainable and is produced
+exactly; otherwise the largest attainable moment in the same direction,
+``origin + λ d``, is produced.  The commands are
+
+    u = u_o + (u_b - u_o) / max(λ, 1),
+
+with ``u_b`` the commands at the boundary point and ``u_o`` commands that
+produce the origin; this is a convex combination of two admissible command
+vectors, so u stays within its limits.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import lp
+from ._validate import as_points
+from .errors import InputError, UnknownMethodError
+from .geometry import zonotope as zt
+from .geometry.ams import AttainableMomentSet
+from .rays import hrep_scale
+
+__all__ = ["AllocationResult", "ALLOCATION_METHODS", "direct_allocation"]
+
+ALLOCATION_METHODS: tuple[str, ...] = ("geometric",) + lp.LP_METHODS
+
+
+@dataclass(frozen=True)
+class AllocationResult:
+    """Result of :func:`direct_allocation` for n demands.
+
+    Attributes
+    ----------
+    u : ndarray, shape (n, m)
+        Effector commands, within ``[u_min, u_max]``.
+    scale : ndarray, shape (n,)
+        Boundary scale λ of each demand's ray (>= 1: attainable; ``inf`` for
+        a zero demand; NaN where an LP failed).
+    achieved : ndarray, shape (n, k)
+        ``origin + min(λ, 1) d``, absolute moment coordinates.
+    status : ndarray of str, shape (n,)
+        ``"optimal"`` or the LP's failure status.
+    residual : ndarray, shape (n,)
+        ``max |B u - achieved|`` per demand, recomputed after the solve.
+    """
+
+    u: np.ndarray
+    scale: np.ndarray
+    achieved: np.ndarray
+    status: np.ndarray
+    residual: np.ndarray
+
+    @property
+    def attainable(self) -> np.ndarray:
+        """Whether each demand is produced exactly (λ >= 1), shape (n,)."""
+        return self.scale >= 1.0
+
+
+def _to_commands(ams: AttainableMomentSet, s: np.ndarray) -> np.ndarray:
+    """Effector commands from generator coordinates s in [-1, 1], shape (n, m)."""
+    mid = (ams.u_min + ams.u_max) / 2.0
+    half = (ams.u_max - ams.u_min) / 2.0
+    return np.clip(mid + half * s, ams.u_min, ams.u_max)
+
+
+def _geometric(ams: AttainableMomentSet, d: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """λ, boundary commands u_b and origin commands u_o from the facets (no LP)."""
+    n = d.shape[0]
+    Q = ams.basis
+    Gr = Q.T @ ams.generators
+    cr = Q.T @ (ams.centre - ams.origin)
+
+    def origin_commands() -> np.ndarray:
+        if ams.rank == 0:
+            return np.zeros(ams.m)
+        return zt.allocate_in_zonotope(Gr, cr, np.zeros((1, ams.rank)))[0]
+
+    s_o = ams.derived("origin_allocation", origin_commands)
+    scale, facet = hrep_scale(ams, d)
+    s_b = np.tile(s_o, (n, 1))
+    hit = facet >= 0
+    if np.any(hit):
+        points = (d[hit] @ Q) * scale[hit, None]
+        s_b[hit] = zt.allocate_on_facets(Gr, cr, ams.facets, facet[hit], points)
+    return scale, _to_commands(ams, s_b), _to_commands(ams, s_o[None, :])[0]
+
+
+def _linear_program(
+    ams: AttainableMomentSet, d: np.ndarray, method: str
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """λ, boundary commands, origin commands and status from one LP per demand."""
+    solver = lp.make_lp_solver(method, ams)
+    n = d.shape[0]
+    scale = np.empty(n)
+    u_b = np.empty((n, ams.m))
+    status = np.empty(n, dtype=object)
+    for i in range(n):
+        sol = solver.solve(d[i])
+        scale[i], u_b[i], status[i] = sol.scale, sol.u, sol.status
+    # Commands for the origin itself: it lies between the boundary points along ±e_1.
+    e1 = np.zeros(ams.k)
+    e1[0] = 1.0
+    plus, minus = solver.solve(e1), solver.solve(-e1)
+    if plus.status != "optimal" or minus.status != "optimal":
+        raise InputError(f"method {method!r} could not allocate the origin ({plus.status}, {minus.status})")
+    total = plus.scale + minus.scale
+    u_o = plus.u if total == 0.0 else (minus.scale * plus.u + plus.scale * minus.u) / total
+    return scale, u_b, u_o, status.astype(str)
+
+
+def direct_allocation(ams: AttainableMomentSet, demands: object, *, method: str = "geometric") -> AllocationResult:
+    """Direct allocation of each demand, relative to ``ams.origin``.
+
+    Parameters
+    ----------
+    ams : AttainableMomentSet
+    demands : array_like, shape (n, k) or (k,)
+        Demanded moments relative to the origin (e.g. deviations from hover).
+        A zero row demands the origin itself.
+    method : str
+        ``"geometric"`` (default): the bounding facet of each ray gives the
+        commands in closed form; effectors outside the facet's generator
+        subset sit at the limit given by ``sign(n . g_j)``, the others are
+        solved for.  Or any LP method of :data:`alloc.rays.ALL_METHODS`.
+
+    Returns
+    -------
+    AllocationResult
+    """
+    if not isinstance(ams, AttainableMomentSet):
+        raise InputError(f"ams must be an AttainableMomentSet; got {type(ams).__name__}")
+    if not isinstance(method, str) or method not in ALLOCATION_METHODS:
+        raise UnknownMethodError(
+            f"unknown allocation method {method!r}; expected one of: {', '.join(ALLOCATION_METHODS)}"
+        )
+    d = as_points(demands, ams.k, "demands")
+    n = d.shape[0]
+    zero = np.linalg.norm(d, axis=1) == 0.0
+    safe = np.where(zero[:, None], np.eye(ams.k)[0], d)  # any direction; the answer is overridden below
+    if method == "geometric":
+        scale, u_b, u_o = _geometric(ams, safe)
+        status = np.full(n, "optimal")
+    else:
+        scale, u_b, u_o, status = _linear_program(ams, safe, method)
+    scale = np.where(zero, np.inf, scale)
+    weight = 1.0 / np.maximum(scale, 1.0)
+    u = u_o + (u_b - u_o) * weight[:, None]
+    ok = status == "optimal"
+    u[~ok] = np.nan
+    u = np.where(np.isnan(u), np.nan, np.clip(u, ams.u_min, ams.u_max))
+    achieved = ams.origin + d * np.where(zero, 0.0, np.minimum(scale, 1.0))[:, None]
+    residual = np.max(np.abs(u @ ams.B.T - achieved), axis=1)
+    return AllocationResult(u, scale, achieved, status, residual)

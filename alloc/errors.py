@@ -1,0 +1,72 @@
+"""The exception hierarchy of alloc.
+
+Every error alloc raises on purpose derives from :class:`AllocError`, and also
+from the builtin exception a caller would expect (``ValueError`` for bad values,
+``ImportError`` for a missing optional solver), so ``except ValueError`` keeps
+working.  Messages name the argument, what was found and what was expected.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "AllocError",
+    "InputError",
+    "ShapeError",
+    "NonFiniteError",
+    "BoundsError",
+    "DirectionError",
+    "UnknownMethodError",
+    "SolverUnavailableError",
+    "OriginOutsideError",
+    "FlatSetError",
+    "SetTooLargeError",
+    "DataFileError",
+]
+
+
+class AllocError(Exception):
+    """Base class of every error raised by alloc."""
+
+
+class InputError(AllocError, ValueError):
+    """An argument has a value alloc cannot work with."""
+
+
+class ShapeError(InputError):
+    """An array argument has the wrong number of dimensions or the wrong length."""
+
+
+class NonFiniteError(InputError):
+    """An array argument holds NaN or infinity where finite numbers are required."""
+
+
+class BoundsError(InputError):
+    """Effector limits are inconsistent (``u_min > u_max``)."""
+
+
+class DirectionError(InputError):
+    """A query direction is zero-length or otherwise unusable."""
+
+
+class UnknownMethodError(InputError):
+    """A method name is not one alloc knows; the message lists the known ones."""
+
+
+class SolverUnavailableError(AllocError, ImportError):
+    """A method needs an optional package that is not installed; the message says which."""
+
+
+class OriginOutsideError(InputError):
+    """The reference point (``origin``) lies outside the attainable set."""
+
+
+class FlatSetError(InputError):
+    """A method needs a full-dimensional set but the set is flat (rank-deficient ``B``)."""
+
+
+class SetTooLargeError(InputError):
+    """A method would need more memory or time than allowed for this set (e.g. 2**m vertices)."""
+
+
+class DataFileError(InputError):
+    """A data file (set, directions, demands) is missing, malformed or inconsistent."""

@@ -1,0 +1,273 @@
+"""The attainable moment set (AMS) of ``m = B u`` with box-limited inputs."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from functools import cached_property
+
+import numpy as np
+
+from .._validate import as_directions, as_finite_float, as_matrix, as_points, as_vector
+from ..errors import BoundsError, InputError, OriginOutsideError, ShapeError
+from . import zonotope as zt
+
+__all__ = ["AttainableMomentSet"]
+
+#: Relative distance (in units of the set's size) within which the origin counts as inside.
+ORIGIN_TOL = 1e-9
+#: Facet offsets below this fraction of the set's size are rounding noise of an
+#: origin on that facet, and are set to exactly 0 (so λ = 0 leaving it, not 1e-17).
+ZERO_OFFSET_TOL = 1e-13
+
+
+def _readonly(arr: np.ndarray) -> np.ndarray:
+    arr = np.ascontiguousarray(arr, dtype=float)
+    arr.flags.writeable = False
+    return arr
+
+
+class AttainableMomentSet:
+    """The attainable moment set ``{B u : u_min <= u <= u_max}``, seen from ``origin``.
+
+    The set is a zonotope with centre ``B (u_min + u_max)/2`` and generators
+    ``g_j = B_j (u_max_j - u_min_j)/2``.  Its facets are computed in closed form
+    from the (k-1)-subsets of generators, never from the 2^m box corners.
+
+    H-representation convention: ``normals @ (x - origin) <= offsets``, one row
+    per facet, unit normals, ``offsets >= 0`` because the origin is inside.
+    For a flat set (rank-deficient B) the last ``2 (k - rank)`` rows are the
+    pairs ``±w`` of an orthonormal basis w of the complement of range(B), with
+    offset 0: the equalities that keep x in the set's affine hull.
+
+    Parameters
+    ----------
+    B : array_like, shape (k, m)
+        Effectiveness matrix, k >= 2 generalized forces, m >= 1 effectors.
+    u_min, u_max : array_like, shape (m,)
+        Effector limits, ``u_min <= u_max``.
+    origin : array_like, shape (k,), optional
+        The point rays start from, in moment coordinates (default 0), e.g. the
+        hover equilibrium.  Must lie in the set (the boundary is allowed).
+
+    Raises
+    ------
+    ShapeError, NonFiniteError, BoundsError
+        For malformed inputs.
+    OriginOutsideError
+        If ``origin`` lies outside the set; the message says by how much.
+    """
+
+    def __init__(self, B: object, u_min: object, u_max: object, *, origin: object = None) -> None:
+        B = as_matrix(B, "B")
+        k, m = B.shape
+        if k < 2:
+            raise ShapeError(f"B has {k} row; expected at least 2 generalized forces (rows)")
+        u_min = as_vector(u_min, "u_min", m)
+        u_max = as_vector(u_max, "u_max", m)
+        bad = np.flatnonzero(u_min > u_max)
+        if bad.size:
+            j = int(bad[0])
+            raise BoundsError(
+                f"u_min must not exceed u_max; effector {j} has u_min = {u_min[j]:.6g} > u_max = {u_max[j]:.6g}"
+            )
+        origin = np.zeros(k) if origin is None else as_vector(origin, "origin", k)
+
+        self._B = _readonly(B)
+        self._u_min = _readonly(u_min)
+        self._u_max = _readonly(u_max)
+        self._origin = _readonly(origin)
+        self._centre = _readonly(B @ (u_min + u_max) / 2.0)
+        self._generators = _readonly(B * ((u_max - u_min) / 2.0))
+        self._basis = _readonly(zt._reduce(self._generators))
+        self._size = float(max(np.sum(np.linalg.norm(self._generators, axis=0)), np.max(np.abs(self._centre)), 1e-300))
+        self._derived: dict[str, object] = {}
+        self._check_origin_and_build()
+
+    def derived(self, key: str, build: Callable[[], object]) -> object:
+        """Return a quantity derived from this set, building it once on first use.
+
+        Used by solvers that precompute per set (triangles, qhull facets, LP
+        models); the set itself never changes, so neither does the result.
+        """
+        if key not in self._derived:
+            self._derived[key] = build()
+        return self._derived[key]
+
+    # ------------------------------------------------------------------ setup
+    def _check_origin_and_build(self) -> None:
+        k = self.k
+        Q = self._basis
+        r = Q.shape[1]
+        rel_centre = self._centre - self._origin
+        off_hull = rel_centre - Q @ (Q.T @ rel_centre)
+        distance = float(np.linalg.norm(off_hull))
+        tol = ORIGIN_TOL * self._size
+        if distance > tol:
+            raise OriginOutsideError(
+                f"origin lies outside the set: it is {distance:.6g} away from the set's affine hull "
+                f"(the set is flat: rank {r} < {k}); expected a point B u with u_min <= u <= u_max"
+            )
+        complement = np.linalg.svd(np.eye(k) - Q @ Q.T)[0][:, : k - r] if r < k else np.zeros((k, 0))
+        if r == 0:
+            reduced = zt.ZonotopeFacets(np.zeros((0, 0)), np.zeros(0), np.zeros((0, self.m), dtype=np.int8))
+        else:
+            reduced = zt.zonotope_facets(Q.T @ self._generators, Q.T @ rel_centre)
+            worst = int(np.argmin(reduced.offsets))
+            if reduced.offsets[worst] < -tol:
+                n = Q @ reduced.normals[worst]
+                raise OriginOutsideError(
+                    f"origin lies outside the set by {-reduced.offsets[worst]:.6g} beyond the facet with normal "
+                    f"{np.array2string(n, precision=4)}; expected a point B u with u_min <= u <= u_max"
+                )
+            offsets = np.where(reduced.offsets <= ZERO_OFFSET_TOL * self._size, 0.0, reduced.offsets)
+            reduced = zt.ZonotopeFacets(reduced.normals, offsets, reduced.signs)
+        self._reduced = reduced
+        lifted = Q @ reduced.normals.T if r else np.zeros((k, 0))
+        normals = np.concatenate([lifted.T, complement.T, -complement.T])
+        offsets = np.concatenate([reduced.offsets, np.zeros(2 * (k - r))])
+        self._normals = _readonly(normals)
+        self._offsets = _readonly(offsets)
+
+    # ------------------------------------------------------------- attributes
+    @property
+    def B(self) -> np.ndarray:
+        """Effectiveness matrix, shape (k, m), read-only."""
+        return self._B
+
+    @property
+    def u_min(self) -> np.ndarray:
+        """Lower effector limits, shape (m,), read-only."""
+        return self._u_min
+
+    @property
+    def u_max(self) -> np.ndarray:
+        """Upper effector limits, shape (m,), read-only."""
+        return self._u_max
+
+    @property
+    def origin(self) -> np.ndarray:
+        """Reference point rays start from, shape (k,), moment coordinates, read-only."""
+        return self._origin
+
+    @property
+    def k(self) -> int:
+        """Number of generalized forces (dimension of the moment space)."""
+        return int(self._B.shape[0])
+
+    @property
+    def m(self) -> int:
+        """Number of effectors."""
+        return int(self._B.shape[1])
+
+    @property
+    def centre(self) -> np.ndarray:
+        """Centre ``B (u_min + u_max)/2`` of the set, shape (k,), absolute coordinates."""
+        return self._centre
+
+    @property
+    def generators(self) -> np.ndarray:
+        """Generators ``B_j (u_max_j - u_min_j)/2`` as columns, shape (k, m)."""
+        return self._generators
+
+    @property
+    def rank(self) -> int:
+        """Dimension of the set (rank of the generators); ``rank < k`` means the set is flat."""
+        return int(self._basis.shape[1])
+
+    @property
+    def is_flat(self) -> bool:
+        """True when the set has no interior in R^k (rank-deficient B or fixed effectors)."""
+        return self.rank < self.k
+
+    @property
+    def basis(self) -> np.ndarray:
+        """Orthonormal basis of the set's direction space range(G), shape (k, rank)."""
+        return self._basis
+
+    @property
+    def normals(self) -> np.ndarray:
+        """Unit facet normals, shape (F, k): ``normals @ (x - origin) <= offsets``."""
+        return self._normals
+
+    @property
+    def offsets(self) -> np.ndarray:
+        """Facet offsets, shape (F,), relative to ``origin``: ``normals @ (x - origin) <= offsets``."""
+        return self._offsets
+
+    @property
+    def n_facets(self) -> int:
+        """Number of facets (in range(B); the equality rows of a flat set not counted)."""
+        return int(self._reduced.normals.shape[0])
+
+    @property
+    def facets(self) -> zt.ZonotopeFacets:
+        """Facets in reduced coordinates (``basis.T @ (x - origin)``), with each facet's generator signs."""
+        return self._reduced
+
+    @property
+    def size(self) -> float:
+        """A length scale of the set: the sum of the generator lengths (or the centre's size)."""
+        return self._size
+
+    def __repr__(self) -> str:
+        flat = f", flat (rank {self.rank})" if self.is_flat else ""
+        return f"AttainableMomentSet(k={self.k}, m={self.m}, facets={self.n_facets}{flat})"
+
+    # ---------------------------------------------------------------- queries
+    @cached_property
+    def vertices(self) -> np.ndarray:
+        """Vertices of the set, shape (V, k), absolute moment coordinates.
+
+        Computed facet by facet (each facet is a lower-dimensional zonotope),
+        without enumerating the 2^m box corners.
+        """
+        Q = self._basis
+        if self.rank == 0:
+            out = self._centre[None, :].copy()
+        else:
+            local = zt.zonotope_vertices(Q.T @ self._generators, Q.T @ (self._centre - self._origin))
+            out = self._origin + local @ Q.T
+        return _readonly(out)
+
+    @cached_property
+    def volume(self) -> float:
+        """k-dimensional volume, closed form ``2^k sum_S |det G_S|``; 0 for a flat set."""
+        if self.is_flat:
+            return 0.0
+        return zt.zonotope_volume(self._generators)
+
+    def support(self, directions: object) -> np.ndarray:
+        """Support function ``max over x in the set of d . x`` (absolute coordinates).
+
+        Parameters
+        ----------
+        directions : array_like, shape (n, k) or (k,)
+
+        Returns
+        -------
+        ndarray, shape (n,)
+        """
+        d = as_directions(directions, self.k)
+        return zt.zonotope_support(self._generators, self._centre, d)
+
+    def contains(self, points: object, *, tol: float | None = None) -> np.ndarray:
+        """Whether each point lies in the set, within ``tol``.
+
+        Parameters
+        ----------
+        points : array_like, shape (n, k) or (k,)
+            Absolute moment coordinates.
+        tol : float, optional
+            Allowed violation of each facet inequality, in moment units
+            (default ``1e-9 * size``).
+
+        Returns
+        -------
+        ndarray of bool, shape (n,)
+        """
+        pts = as_points(points, self.k)
+        tol = ORIGIN_TOL * self._size if tol is None else as_finite_float(tol, "tol")
+        if tol < 0:
+            raise InputError(f"tol must be non-negative; got {tol}")
+        violation = (pts - self._origin) @ self._normals.T - self._offsets
+        return np.all(violation <= tol, axis=1)

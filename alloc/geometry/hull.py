@@ -1,0 +1,78 @@
+"""Convex hulls by qhull (``scipy.spatial.ConvexHull``): an independent cross-check.
+
+H-representation convention: ``normals @ (x - origin) <= offsets``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import ConvexHull, QhullError
+
+from ..errors import AllocError, FlatSetError, SetTooLargeError
+
+__all__ = ["MAX_QHULL_INPUTS", "box_corners", "qhull_hrep", "hull_hrep"]
+
+#: Largest m for which the 2^m box corners are sent to qhull.
+MAX_QHULL_INPUTS = 20
+
+
+def box_corners(u_min: np.ndarray, u_max: np.ndarray) -> np.ndarray:
+    """All 2^m corners of the box ``u_min <= u <= u_max``, shape (2^m, m)."""
+    m = u_min.size
+    bits = (np.arange(2**m)[:, None] >> np.arange(m)[None, :]) & 1
+    return np.where(bits == 1, u_max, u_min)
+
+
+def hull_hrep(points: np.ndarray, origin: np.ndarray, *, name: str = "points") -> tuple[np.ndarray, np.ndarray]:
+    """H-representation of the convex hull of points, by qhull.
+
+    Parameters
+    ----------
+    points : ndarray, shape (p, k)
+        Points in R^k spanning it (full-dimensional).
+    origin : ndarray, shape (k,)
+        Reference point for the offsets.
+    name : str
+        What the points are, for error messages.
+
+    Returns
+    -------
+    normals : ndarray, shape (F, k)
+        Unit outward normals (qhull's triangulated facets; coplanar ones repeat).
+    offsets : ndarray, shape (F,)
+        ``normals @ (x - origin) <= offsets``.
+    """
+    rel = points - origin
+    rank = np.linalg.matrix_rank(rel - rel.mean(axis=0)) if rel.shape[0] > 1 else 0
+    if rank < points.shape[1]:
+        raise FlatSetError(
+            f"qhull needs a full-dimensional hull of the {name}; they span only {rank} of {points.shape[1]} "
+            "dimensions (a flat set): use method 'hrep'"
+        )
+    try:
+        hull = ConvexHull(rel)
+    except QhullError as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else "no message"
+        raise AllocError(f"qhull failed on the {name}: {first}") from None
+    eq = hull.equations  # n . x + b <= 0 with unit n
+    return eq[:, :-1].copy(), -eq[:, -1]
+
+
+def qhull_hrep(B: np.ndarray, u_min: np.ndarray, u_max: np.ndarray, origin: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """H-representation of ``{B u : u_min <= u <= u_max}`` from qhull on the 2^m mapped corners.
+
+    Raises
+    ------
+    SetTooLargeError
+        If m > ``MAX_QHULL_INPUTS`` (2^m corners).
+    FlatSetError
+        If the set is flat (qhull needs a full-dimensional hull).
+    """
+    m = B.shape[1]
+    if m > MAX_QHULL_INPUTS:
+        raise SetTooLargeError(
+            f"method 'qhull' enumerates the 2^m box corners; m = {m} exceeds the limit of {MAX_QHULL_INPUTS} "
+            "effectors: use method 'hrep'"
+        )
+    corners = box_corners(u_min, u_max) @ B.T
+    return hull_hrep(corners, origin, name=f"{corners.shape[0]} mapped box corners")

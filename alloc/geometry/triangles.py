@@ -1,0 +1,160 @@
+"""The rotated-triangle intersection solver of Zhang, Söpper and Holzapfel (2021), section 4.
+
+For each query direction q:
+
+1. a Rodrigues rotation R with ``R q = e_x`` (equation 6) is applied to the
+   AMS facets, each facet given as triangles (a parallelogram facet as two);
+2. only triangles on the positive-x side, i.e. facing the ray, are kept;
+3. the origin-in-triangle test in the rotated y-z plane uses the barycentric
+   coordinates of equation 7 (``u >= 0, v >= 0, u + v <= 1``);
+4. ray tracing gives ``t = P1 . n / (m . n)`` with ``m = e_x`` (equations 8-10),
+   and ``λ = t / |r|`` (equation 11).
+
+Vectorised over directions with numpy, in chunks.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import zonotope as zt
+
+__all__ = ["facet_triangles", "rodrigues_to_x", "ray_scale_triangles"]
+
+#: Barycentric slack so that rays through a shared edge find a triangle.
+EDGE_TOL = 1e-12
+#: Triangle vertices per block of directions (bounds memory).
+CHUNK_VERTICES = 1_500_000
+
+
+def facet_triangles(G: np.ndarray, c: np.ndarray, facets: zt.ZonotopeFacets) -> tuple[np.ndarray, np.ndarray]:
+    """Triangulate the facets of a 3-D zonotope.
+
+    A facet spanned by two generators is a parallelogram (two triangles); a
+    facet spanned by more (coplanar generators) is a zonogon, fan-triangulated
+    from its vertices in angular order.
+
+    Parameters
+    ----------
+    G : ndarray, shape (3, m)
+        Generators spanning R^3.
+    c : ndarray, shape (3,)
+        Centre, relative to the ray origin.
+    facets : ZonotopeFacets
+        Facets of the same zonotope.
+
+    Returns
+    -------
+    triangles : ndarray, shape (T, 3, 3)
+        Triangle vertices ``P1, P2, P3`` (rows), relative to the ray origin.
+    normals : ndarray, shape (T, 3)
+        Outward unit normal of each triangle's facet.
+    """
+    tris = []
+    tri_normals = []
+    for normal, signs in zip(facets.normals, facets.signs):
+        anchor = c + G @ signs.astype(float)
+        free = np.flatnonzero(signs == 0)
+        basis = zt._facet_basis(normal)  # (3, 2)
+        if free.size == 2:
+            a, b = G[:, free[0]], G[:, free[1]]
+            corners = np.array([anchor - a - b, anchor + a - b, anchor + a + b, anchor - a + b])
+        else:
+            local = zt.zonotope_vertices(basis.T @ G[:, free], np.zeros(2))
+            angle = np.arctan2(local[:, 1], local[:, 0])
+            corners = anchor + local[np.argsort(angle)] @ basis.T
+        for i in range(1, corners.shape[0] - 1):
+            tris.append(np.stack([corners[0], corners[i], corners[i + 1]]))
+            tri_normals.append(normal)
+    return np.array(tris), np.array(tri_normals)
+
+
+def rodrigues_to_x(q: np.ndarray) -> np.ndarray:
+    """Rotation matrices R with ``R q = e_x`` for unit vectors q, by Rodrigues' formula.
+
+    With ``v = q x e_x`` and ``c = q . e_x``, ``R = I + [v]x + [v]x^2 / (1 + c)``.
+    Directions with ``c < 0`` are first turned by π about z (which maps them to
+    ``c > 0``), so the formula never divides by a number near zero.
+
+    Parameters
+    ----------
+    q : ndarray, shape (n, 3)
+        Unit vectors.
+
+    Returns
+    -------
+    ndarray, shape (n, 3, 3)
+    """
+    flip = q[:, 0] < 0.0
+    qq = q.copy()
+    qq[flip, :2] *= -1.0  # R_z(π) q
+    # v = qq x e_x = (0, qq_z, -qq_y)
+    vx = np.zeros(q.shape[0])
+    vy = qq[:, 2]
+    vz = -qq[:, 1]
+    K = np.zeros((q.shape[0], 3, 3))
+    K[:, 0, 1], K[:, 0, 2] = -vz, vy
+    K[:, 1, 0], K[:, 1, 2] = vz, -vx
+    K[:, 2, 0], K[:, 2, 1] = -vy, vx
+    R = np.eye(3) + K + (K @ K) / (1.0 + qq[:, 0])[:, None, None]
+    R[flip, :, :2] *= -1.0  # R = R' R_z(π): negate the first two columns
+    return R
+
+
+def ray_scale_triangles(
+    triangles: np.ndarray, tri_normals: np.ndarray, directions: np.ndarray
+) -> np.ndarray:
+    """Boundary scale λ along each direction by the rotated-triangle method.
+
+    Parameters
+    ----------
+    triangles : ndarray, shape (T, 3, 3)
+        Facet triangles relative to the ray origin (from :func:`facet_triangles`).
+    tri_normals : ndarray, shape (T, 3)
+        Their outward unit normals.
+    directions : ndarray, shape (n, 3)
+        Query directions r (any non-zero length).
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        ``λ = t / |r|``; NaN where no triangle is hit (never for a set whose
+        interior holds the origin).
+    """
+    n = directions.shape[0]
+    T = triangles.shape[0]
+    lengths = np.linalg.norm(directions, axis=1)
+    q = directions / lengths[:, None]
+    flat = triangles.reshape(T * 3, 3).T  # (3, 3T)
+    # Equation 10's numerator P1 . n is invariant under the rotation: take it once.
+    numerator = np.einsum("tj,tj->t", triangles[:, 0, :], tri_normals)
+    # An origin on the boundary puts some facet planes through it: their t is 0
+    # up to rounding, which may come out a hair negative.
+    t_tol = EDGE_TOL * float(np.max(np.abs(triangles)))
+    out = np.empty(n)
+    step = max(1, CHUNK_VERTICES // (3 * T))
+    for start in range(0, n, step):
+        stop = min(n, start + step)
+        c = stop - start
+        R = rodrigues_to_x(q[start:stop])  # (c, 3, 3)
+        # Rotated y and z of every vertex, one matrix product per axis (row i of R
+        # times every vertex), and the x-component of every rotated normal.
+        Y = zt.thin_matmul(R[:, 1, :], flat).reshape(c, T, 3)
+        Z = zt.thin_matmul(R[:, 2, :], flat).reshape(c, T, 3)
+        Nx = zt.thin_matmul(R[:, 0, :], tri_normals.T)  # (c, T)
+        y1, y2, y3 = Y[:, :, 0], Y[:, :, 1], Y[:, :, 2]
+        z1, z2, z3 = Z[:, :, 0], Z[:, :, 1], Z[:, :, 2]
+        # The positive-x side: a triangle can only be hit if it faces the ray
+        # (rotated normal has x > 0); with the origin inside, such a facet's
+        # plane is crossed at t >= 0, so no triangle behind the origin remains.
+        positive = Nx > 0.0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            den = (y2 - y1) * (z3 - z1) - (y3 - y1) * (z2 - z1)  # equation 7
+            u = (y1 * (z1 - z3) + z1 * (y3 - y1)) / den
+            v = (z1 * (y1 - y2) + y1 * (z2 - z1)) / den
+            inside = positive & (u >= -EDGE_TOL) & (v >= -EDGE_TOL) & (u + v <= 1.0 + EDGE_TOL)
+            t = numerator / Nx  # equation 10 with m = e_x: t = P1 . n / (m . n)
+        t = np.where(inside & (t >= -t_tol), np.maximum(t, 0.0), np.inf)
+        best = np.min(t, axis=1)
+        out[start:stop] = np.where(np.isfinite(best), best, np.nan) / lengths[start:stop]  # equation 11
+    return out

@@ -1,0 +1,92 @@
+"""LP backends for the direct-allocation ray problem (eq. 5 of Zhang et al. 2021).
+
+For a set ``{B u : u_min <= u <= u_max}`` with reference point ``origin`` and a
+direction ``d``, every backend solves::
+
+    maximise lam  subject to  B u - lam d = origin,  u_min <= u <= u_max,  lam >= 0
+
+so ``origin + lam d`` is on the boundary of the set.  A backend is built once
+per set (:func:`make_lp_solver`) and called once per direction
+(``solver.solve(d)``); its answer is always re-checked (see
+:func:`alloc.lp._common.check_solution`).
+
+Adding a solver: write one module with a class that has ``method``, a
+classmethod ``is_available()``, ``__init__(ams, *, warm_start=True)`` and
+``solve(direction) -> LPSolution``, then add one line to ``_REGISTRY``.
+Solver packages are imported only when a backend is constructed.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+from ..errors import UnknownMethodError
+from ._common import LPRaySolver, LPSolution, SetData
+
+__all__ = ["LPSolution", "LPRaySolver", "SetData", "LP_METHODS", "available_lp_methods", "make_lp_solver"]
+
+# method name -> (module under alloc.lp, class name)
+_REGISTRY: dict[str, tuple[str, str]] = {
+    "lp:highs": ("highs", "HighsRaySolver"),
+    "lp:clarabel": ("clarabel_backend", "ClarabelRaySolver"),
+    "cvxpy:HIGHS": ("cvxpy_backend", "CvxpyHighsRaySolver"),
+    "cvxpy:CLARABEL": ("cvxpy_backend", "CvxpyClarabelRaySolver"),
+    "scipy": ("scipy_backend", "ScipyRaySolver"),
+}
+
+#: Every LP method name alloc knows, fastest-first.
+LP_METHODS: tuple[str, ...] = tuple(_REGISTRY)
+
+
+def _backend_class(method: str) -> type:
+    if not isinstance(method, str) or method not in _REGISTRY:
+        known = ", ".join(repr(name) for name in LP_METHODS)
+        raise UnknownMethodError(f"unknown LP method {method!r}; known LP methods: {known}")
+    module_name, class_name = _REGISTRY[method]
+    module = importlib.import_module(f"{__name__}.{module_name}")
+    return getattr(module, class_name)
+
+
+def available_lp_methods() -> tuple[str, ...]:
+    """The LP methods whose packages import here.
+
+    ``"cvxpy:X"`` also needs ``X`` in ``cvxpy.installed_solvers()``.  This
+    imports the solver packages (cvxpy takes about a second).
+
+    Returns
+    -------
+    tuple of str
+        A subset of :data:`LP_METHODS`, in the same order.
+    """
+    return tuple(name for name in LP_METHODS if _backend_class(name).is_available())
+
+
+def make_lp_solver(method: str, ams: SetData, *, warm_start: bool = True) -> LPRaySolver:
+    """Build the ray LP solver ``method`` for one set.
+
+    Parameters
+    ----------
+    method : str
+        One of :data:`LP_METHODS`: ``"lp:highs"``, ``"lp:clarabel"``,
+        ``"cvxpy:HIGHS"``, ``"cvxpy:CLARABEL"``, ``"scipy"``.
+    ams : SetData
+        The set; only ``B`` (k, m), ``u_min`` (m,), ``u_max`` (m,),
+        ``origin`` (k,) (float arrays) and ``k``, ``m`` (ints) are read.
+    warm_start : bool, default True
+        Re-use solver state between directions where the backend supports it
+        (``lp:highs``: keep the basis; False clears it before every run).
+
+    Returns
+    -------
+    LPRaySolver
+        An object with ``method`` and ``solve(direction) -> LPSolution``.
+
+    Raises
+    ------
+    UnknownMethodError
+        If ``method`` is not in :data:`LP_METHODS` (the message lists them).
+    SolverUnavailableError
+        If the package the method needs is not installed.
+    """
+    cls = _backend_class(method)
+    return cls(ams, warm_start=warm_start)

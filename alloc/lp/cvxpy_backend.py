@@ -1,0 +1,164 @@
+"""The ``"cvxpy:HIGHS"`` and ``"cvxpy:CLARABEL"`` backends: one DPP cvxpy problem per set.
+
+The direction is a ``cvxpy.Parameter(k)``; the problem::
+
+    maximise lam  s.t.  B u - lam * d == origin,  u_min <= u <= u_max,  lam >= 0
+
+is built once in the constructor (it is DPP: ``problem.is_dpp()`` is True), so
+cvxpy compiles it on the first solve and afterwards only re-applies the
+parameter.  Each solve sets ``d.value`` and calls ``problem.solve(solver=...)``
+with ``warm_start`` passed through (HiGHS then starts from the previous
+solution; Clarabel re-uses its solver object and updates its data).
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+import numpy as np
+
+from ..errors import SolverUnavailableError
+from ._common import (
+    HIGHS_FEASIBILITY_TOL,
+    LPSolution,
+    RayProblem,
+    SetData,
+    as_direction,
+    check_solution,
+    failed_solution,
+    quiet_highs,
+    require_package,
+)
+
+__all__ = ["CvxpyRaySolver", "CvxpyHighsRaySolver", "CvxpyClarabelRaySolver"]
+
+
+class CvxpyRaySolver:
+    """Ray LP solver through cvxpy with one of its installed solvers.
+
+    Subclasses fix the solver (:class:`CvxpyHighsRaySolver`,
+    :class:`CvxpyClarabelRaySolver`); a new cvxpy solver needs one subclass
+    and one registry line.
+
+    Parameters
+    ----------
+    ams : SetData
+        The set: ``B`` (k, m), ``u_min`` (m,), ``u_max`` (m,), ``origin`` (k,), ``k``, ``m``.
+    warm_start : bool, default True
+        Passed to ``problem.solve``.
+
+    Attributes
+    ----------
+    method : str
+        ``"cvxpy:<SOLVER>"``.
+    solver : str
+        The cvxpy solver name.
+    warm_start : bool
+
+    Raises
+    ------
+    SolverUnavailableError
+        If cvxpy is missing or the solver is not in ``cvxpy.installed_solvers()``.
+    """
+
+    solver: ClassVar[str] = ""
+    pip_name: ClassVar[str] = ""
+    solver_options: ClassVar[dict[str, Any]] = {}
+    method: str = ""
+
+    @classmethod
+    def is_available(cls) -> bool:
+        """True if cvxpy imports and lists the solver among its installed solvers."""
+        try:
+            import cvxpy
+        except ImportError:
+            return False
+        return cls.solver in cvxpy.installed_solvers()
+
+    def __init__(self, ams: SetData, *, warm_start: bool = True) -> None:
+        cp = require_package("cvxpy", self.method)
+        if self.solver not in cp.installed_solvers():
+            raise SolverUnavailableError(
+                f"method {self.method!r} needs cvxpy's {self.solver} solver, which is not installed "
+                f"(cvxpy.installed_solvers() = {cp.installed_solvers()}): pip install {self.pip_name}"
+            )
+        self._cp = cp
+        self.warm_start = bool(warm_start)
+        p = RayProblem(ams)
+        self._problem = p
+        self._u = cp.Variable(p.m, name="u")
+        self._lam = cp.Variable(nonneg=True, name="lam")
+        self._d = cp.Parameter(p.k, name="d")
+        constraints = [
+            p.B @ self._u - self._lam * self._d == p.origin,
+            self._u >= p.u_min,
+            self._u <= p.u_max,
+        ]
+        self._prob = cp.Problem(cp.Maximize(self._lam), constraints)
+        if not self._prob.is_dpp():  # pragma: no cover - a guard on cvxpy's behaviour
+            raise RuntimeError("the cvxpy ray LP is not DPP; it would be recompiled on every solve")
+        self._options = dict(self.solver_options)
+
+    def solve(self, direction: np.ndarray) -> LPSolution:
+        """Solve the ray LP for one direction.
+
+        Parameters
+        ----------
+        direction : numpy.ndarray, shape (k,)
+            Finite and non-zero (the caller validates); not normalised.
+
+        Returns
+        -------
+        LPSolution
+            ``scale`` is in units of the length of ``direction``.
+        """
+        cp = self._cp
+        p = self._problem
+        d = as_direction(p, direction)
+        self._d.value = d
+        try:
+            self._prob.solve(solver=self.solver, warm_start=self.warm_start, **self._options)
+        except cp.error.SolverError as exc:
+            return failed_solution(p, "failed", f"cvxpy {self.solver}: {exc}")
+        status = self._prob.status
+        if status == cp.OPTIMAL:
+            u = self._u.value
+            lam = self._lam.value
+            return check_solution(p, d, u, None if lam is None else float(lam), "optimal", status)
+        if status == cp.INFEASIBLE:
+            return failed_solution(p, "infeasible", status)
+        if status == cp.UNBOUNDED:
+            return failed_solution(p, "unbounded", status)
+        return failed_solution(p, "failed", str(status))
+
+
+class CvxpyHighsRaySolver(CvxpyRaySolver):
+    """:class:`CvxpyRaySolver` with HiGHS (``"cvxpy:HIGHS"``)."""
+
+    method = "cvxpy:HIGHS"
+    solver = "HIGHS"
+    pip_name = "highspy"
+    solver_options: ClassVar[dict[str, Any]] = {
+        "primal_feasibility_tolerance": HIGHS_FEASIBILITY_TOL,
+        "dual_feasibility_tolerance": HIGHS_FEASIBILITY_TOL,
+    }
+
+    def __init__(self, ams: SetData, *, warm_start: bool = True) -> None:
+        quiet_highs(require_package("highspy", self.method))  # HiGHS prints its banner only once per process
+        super().__init__(ams, warm_start=warm_start)
+
+
+class CvxpyClarabelRaySolver(CvxpyRaySolver):
+    """:class:`CvxpyRaySolver` with Clarabel (``"cvxpy:CLARABEL"``), tolerances tightened to 1e-10."""
+
+    method = "cvxpy:CLARABEL"
+    solver = "CLARABEL"
+    pip_name = "clarabel"
+    solver_options: ClassVar[dict[str, Any]] = {
+        "tol_gap_abs": 1e-10,
+        "tol_gap_rel": 1e-10,
+        "tol_feas": 1e-10,
+        "tol_infeas_abs": 1e-10,
+        "tol_infeas_rel": 1e-10,
+        "tol_ktratio": 1e-8,
+    }

@@ -1,0 +1,217 @@
+"""Boundary scale of rays from the origin of an attainable moment set.
+
+``λ(d)`` is the largest λ >= 0 with ``origin + λ d`` in the set.  Geometric
+methods work from the closed-form facets (``"hrep"``), from the paper's
+rotated triangles (``"triangles"``) or from qhull (``"qhull"``); LP methods
+solve the direct-allocation linear program of Zhang et al. (2021), equation 5,
+once per direction.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import lp
+from ._validate import as_directions
+from .errors import FlatSetError, InputError, UnknownMethodError
+from .geometry import hull, triangles
+from .geometry import zonotope as zt
+from .geometry.ams import AttainableMomentSet
+
+__all__ = [
+    "GEOMETRIC_METHODS",
+    "ALL_METHODS",
+    "RayResult",
+    "available_methods",
+    "check_method",
+    "boundary_scale",
+    "solve_rays",
+]
+
+GEOMETRIC_METHODS: tuple[str, ...] = ("hrep", "triangles", "qhull")
+ALL_METHODS: tuple[str, ...] = GEOMETRIC_METHODS + lp.LP_METHODS
+
+#: A direction leaves a flat set when its part outside range(B) exceeds this fraction of its length.
+LEAVE_TOL = 1e-10
+
+
+@dataclass(frozen=True)
+class RayResult:
+    """Boundary scales of a batch of directions, with how they were found.
+
+    Attributes
+    ----------
+    method : str
+    scale : ndarray, shape (n,)
+        λ per direction; NaN where the solver did not succeed.
+    status : ndarray of str, shape (n,)
+        ``"optimal"`` where λ is valid, else the solver's failure status.
+    u : ndarray, shape (n, m) or None
+        Effector commands at the boundary point ``origin + λ d`` (LP methods only).
+    seconds : ndarray, shape (n,) or None
+        Wall time of each direction's solve (LP methods, one call each).
+    """
+
+    method: str
+    scale: np.ndarray
+    status: np.ndarray
+    u: np.ndarray | None = None
+    seconds: np.ndarray | None = None
+
+
+def available_methods() -> tuple[str, ...]:
+    """Methods usable here: every geometric method and each LP method whose package imports."""
+    return GEOMETRIC_METHODS + lp.available_lp_methods()
+
+
+def check_method(method: object) -> str:
+    """Return ``method`` if it is a known method name, else raise :class:`UnknownMethodError`."""
+    if not isinstance(method, str) or method not in ALL_METHODS:
+        raise UnknownMethodError(f"unknown method {method!r}; expected one of: {', '.join(ALL_METHODS)}")
+    return method
+
+
+def _leaving(ams: AttainableMomentSet, d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Reduced coordinates of directions and a mask of those that leave a flat set."""
+    Q = ams.basis
+    reduced = d @ Q
+    if not ams.is_flat:
+        return reduced, np.zeros(d.shape[0], dtype=bool)
+    off = np.linalg.norm(d - reduced @ Q.T, axis=1)
+    return reduced, off > LEAVE_TOL * np.linalg.norm(d, axis=1)
+
+
+def hrep_scale(ams: AttainableMomentSet, d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """λ and the index of the bounding facet (in ``ams.facets``), from the closed-form facets.
+
+    Directions leaving a flat set get λ = 0 and facet -1.  ``d`` is a
+    validated (n, k) array.
+    """
+    n = d.shape[0]
+    if ams.rank == 0:
+        return np.zeros(n), np.full(n, -1, dtype=np.intp)
+    reduced, leaving = _leaving(ams, d)
+    facets = ams.facets
+    scale, facet = zt.ray_scale_hrep(facets.normals, facets.offsets, reduced)
+    scale[leaving] = 0.0
+    facet[leaving] = -1
+    return scale, facet
+
+
+def _triangles_scale(ams: AttainableMomentSet, d: np.ndarray) -> np.ndarray:
+    if ams.k != 3:
+        raise InputError(f"method 'triangles' is the paper's 3-D solver; the set has k = {ams.k}: use 'hrep'")
+    if ams.is_flat:
+        raise FlatSetError(
+            f"method 'triangles' needs a full-dimensional set; this one is flat (rank {ams.rank} < 3): use 'hrep'"
+        )
+
+    def build() -> tuple[np.ndarray, np.ndarray]:
+        Q = ams.basis
+        return triangles.facet_triangles(Q.T @ ams.generators, Q.T @ (ams.centre - ams.origin), ams.facets)
+
+    tris, normals = ams.derived("triangles", build)
+    Q = ams.basis
+    return triangles.ray_scale_triangles(tris, normals, d @ Q)
+
+
+def _qhull_scale(ams: AttainableMomentSet, d: np.ndarray) -> np.ndarray:
+    if ams.is_flat:
+        raise FlatSetError(
+            f"method 'qhull' needs a full-dimensional set; this one is flat (rank {ams.rank} < {ams.k}): use 'hrep'"
+        )
+    normals, offsets = ams.derived("qhull", lambda: hull.qhull_hrep(ams.B, ams.u_min, ams.u_max, ams.origin))
+    scale, _ = zt.ray_scale_hrep(normals, np.maximum(offsets, 0.0), d)
+    return scale
+
+
+def solve_rays(
+    ams: AttainableMomentSet,
+    directions: object,
+    *,
+    method: str = "hrep",
+    warm_start: bool = True,
+    progress: Callable[[int], None] | None = None,
+) -> RayResult:
+    """Boundary scale of each direction with its status (and, for LPs, u and time per call).
+
+    Parameters
+    ----------
+    ams : AttainableMomentSet
+    directions : array_like, shape (n, k) or (k,)
+        Query directions; need not be unit length (λ is in units of each row's length).
+    method : str
+        One of :data:`ALL_METHODS`.
+    warm_start : bool
+        For ``"lp:highs"``: keep the basis between directions (hot start);
+        False starts every LP cold.  Ignored by the other methods.
+    progress : callable, optional
+        Called with the number of directions just finished (LP methods call it
+        once per direction, geometric methods once per batch).
+
+    Returns
+    -------
+    RayResult
+    """
+    if not isinstance(ams, AttainableMomentSet):
+        raise InputError(f"ams must be an AttainableMomentSet; got {type(ams).__name__}")
+    method = check_method(method)
+    d = as_directions(directions, ams.k)
+    n = d.shape[0]
+    if method in GEOMETRIC_METHODS:
+        if method == "hrep":
+            scale, _ = hrep_scale(ams, d)
+        elif method == "triangles":
+            scale = _triangles_scale(ams, d)
+        else:
+            scale = _qhull_scale(ams, d)
+        status = np.where(np.isfinite(scale), "optimal", "failed")
+        if progress is not None:
+            progress(n)
+        return RayResult(method, np.where(np.isfinite(scale), scale, np.nan), status)
+
+    solver = lp.make_lp_solver(method, ams, warm_start=warm_start)
+    scale = np.empty(n)
+    status = np.empty(n, dtype=object)
+    u = np.empty((n, ams.m))
+    seconds = np.empty(n)
+    clock = time.perf_counter
+    for i in range(n):
+        t0 = clock()
+        sol = solver.solve(d[i])
+        seconds[i] = clock() - t0
+        scale[i], status[i], u[i] = sol.scale, sol.status, sol.u
+        if progress is not None:
+            progress(1)
+    return RayResult(method, scale, status.astype(str), u, seconds)
+
+
+def boundary_scale(ams: AttainableMomentSet, directions: object, *, method: str = "hrep") -> np.ndarray:
+    """Largest λ >= 0 with ``ams.origin + λ d`` in the set, for each row d of ``directions``.
+
+    Parameters
+    ----------
+    ams : AttainableMomentSet
+        The set; its H-representation is ``normals @ (x - origin) <= offsets``.
+    directions : array_like, shape (n, k) or (k,)
+        Query directions, one per row; need not be unit length.
+    method : str
+        ``"hrep"`` (default; vectorised over the closed-form facets),
+        ``"triangles"`` (the paper's rotated-triangle solver, k = 3),
+        ``"qhull"`` (facets from qhull on the 2^m corners), or an LP method:
+        ``"lp:highs"``, ``"lp:clarabel"``, ``"cvxpy:HIGHS"``,
+        ``"cvxpy:CLARABEL"``, ``"scipy"``.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        λ, in units of each direction's length (so ``λ(c d) = λ(d) / c``).
+        0 where the direction leaves a flat set or leaves from a boundary
+        origin; NaN where an LP did not solve (see :func:`solve_rays` for the
+        status).
+    """
+    return solve_rays(ams, directions, method=method).scale
