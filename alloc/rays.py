@@ -110,13 +110,12 @@ def _triangles_scale(ams: AttainableMomentSet, d: np.ndarray) -> np.ndarray:
             f"method 'triangles' needs a full-dimensional set; this one is flat (rank {ams.rank} < 3): use 'hrep'"
         )
 
-    def build() -> tuple[np.ndarray, np.ndarray]:
+    def build() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         Q = ams.basis
         return triangles.facet_triangles(Q.T @ ams.generators, Q.T @ (ams.centre - ams.origin), ams.facets)
 
-    tris, normals = ams.derived("triangles", build)
-    Q = ams.basis
-    return triangles.ray_scale_triangles(tris, normals, d @ Q)
+    tris, normals, offsets = ams.derived("triangles", build)
+    return triangles.ray_scale_triangles(tris, normals, offsets, d @ ams.basis)
 
 
 def _qhull_scale(ams: AttainableMomentSet, d: np.ndarray) -> np.ndarray:

@@ -21,10 +21,13 @@ from . import zonotope as zt
 
 __all__ = ["facet_triangles", "rodrigues_to_x", "ray_scale_triangles"]
 
-#: Barycentric slack so that rays through a shared edge find a triangle.
-EDGE_TOL = 1e-12
-#: Triangle vertices per block of directions (bounds memory).
-CHUNK_VERTICES = 1_500_000
+#: Barycentric slack so that rays through shared edges and vertices, and through
+#: nearly edge-on triangles, find their triangle.  Slack is safe: every facing
+#: facet plane is crossed at t >= t_exit (convexity), so an extra candidate never
+#: lowers the minimum; it only guarantees the true triangle is among them.
+EDGE_TOL = 1e-6
+#: Direction-by-triangle elements per block (small enough to stay in cache).
+CHUNK_ELEMENTS = 131_072
 
 
 def facet_triangles(G: np.ndarray, c: np.ndarray, facets: zt.ZonotopeFacets) -> tuple[np.ndarray, np.ndarray]:
@@ -49,10 +52,13 @@ def facet_triangles(G: np.ndarray, c: np.ndarray, facets: zt.ZonotopeFacets) -> 
         Triangle vertices ``P1, P2, P3`` (rows), relative to the ray origin.
     normals : ndarray, shape (T, 3)
         Outward unit normal of each triangle's facet.
+    offsets : ndarray, shape (T,)
+        ``P1 . n`` of each triangle: its facet's offset.
     """
     tris = []
     tri_normals = []
-    for normal, signs in zip(facets.normals, facets.signs):
+    tri_offsets = []
+    for normal, offset, signs in zip(facets.normals, facets.offsets, facets.signs):
         anchor = c + G @ signs.astype(float)
         free = np.flatnonzero(signs == 0)
         basis = zt._facet_basis(normal)  # (3, 2)
@@ -66,7 +72,8 @@ def facet_triangles(G: np.ndarray, c: np.ndarray, facets: zt.ZonotopeFacets) -> 
         for i in range(1, corners.shape[0] - 1):
             tris.append(np.stack([corners[0], corners[i], corners[i + 1]]))
             tri_normals.append(normal)
-    return np.array(tris), np.array(tri_normals)
+            tri_offsets.append(offset)
+    return np.array(tris), np.array(tri_normals), np.array(tri_offsets)
 
 
 def rodrigues_to_x(q: np.ndarray) -> np.ndarray:
@@ -102,7 +109,7 @@ def rodrigues_to_x(q: np.ndarray) -> np.ndarray:
 
 
 def ray_scale_triangles(
-    triangles: np.ndarray, tri_normals: np.ndarray, directions: np.ndarray
+    triangles: np.ndarray, tri_normals: np.ndarray, tri_offsets: np.ndarray, directions: np.ndarray
 ) -> np.ndarray:
     """Boundary scale λ along each direction by the rotated-triangle method.
 
@@ -112,6 +119,9 @@ def ray_scale_triangles(
         Facet triangles relative to the ray origin (from :func:`facet_triangles`).
     tri_normals : ndarray, shape (T, 3)
         Their outward unit normals.
+    tri_offsets : ndarray, shape (T,)
+        ``P1 . n`` per triangle (the facet offsets, exact zeros for facets
+        through an origin on the boundary).
     directions : ndarray, shape (n, 3)
         Query directions r (any non-zero length).
 
@@ -125,36 +135,33 @@ def ray_scale_triangles(
     T = triangles.shape[0]
     lengths = np.linalg.norm(directions, axis=1)
     q = directions / lengths[:, None]
-    flat = triangles.reshape(T * 3, 3).T  # (3, 3T)
-    # Equation 10's numerator P1 . n is invariant under the rotation: take it once.
-    numerator = np.einsum("tj,tj->t", triangles[:, 0, :], tri_normals)
-    # An origin on the boundary puts some facet planes through it: their t is 0
-    # up to rounding, which may come out a hair negative.
-    t_tol = EDGE_TOL * float(np.max(np.abs(triangles)))
+    # Rotation is linear, so the rotated edge vectors P2 - P1 and P3 - P1 that
+    # equation 7 uses are the rotations of the edges: rotate P1 and the edges.
+    p1 = triangles[:, 0, :].T  # (3, T)
+    e1 = (triangles[:, 1, :] - triangles[:, 0, :]).T
+    e2 = (triangles[:, 2, :] - triangles[:, 0, :]).T
+    # Equation 10's numerator P1 . n is invariant under the rotation; it is the
+    # facet's offset, taken from the facets (exact 0 for an origin on the facet).
+    numerator = tri_offsets
     out = np.empty(n)
-    step = max(1, CHUNK_VERTICES // (3 * T))
+    step = max(1, CHUNK_ELEMENTS // T)
     for start in range(0, n, step):
         stop = min(n, start + step)
-        c = stop - start
         R = rodrigues_to_x(q[start:stop])  # (c, 3, 3)
-        # Rotated y and z of every vertex, one matrix product per axis (row i of R
-        # times every vertex), and the x-component of every rotated normal.
-        Y = zt.thin_matmul(R[:, 1, :], flat).reshape(c, T, 3)
-        Z = zt.thin_matmul(R[:, 2, :], flat).reshape(c, T, 3)
-        Nx = zt.thin_matmul(R[:, 0, :], tri_normals.T)  # (c, T)
-        y1, y2, y3 = Y[:, :, 0], Y[:, :, 1], Y[:, :, 2]
-        z1, z2, z3 = Z[:, :, 0], Z[:, :, 1], Z[:, :, 2]
-        # The positive-x side: a triangle can only be hit if it faces the ray
-        # (rotated normal has x > 0); with the origin inside, such a facet's
-        # plane is crossed at t >= 0, so no triangle behind the origin remains.
-        positive = Nx > 0.0
+        ry, rz = R[:, 1, :], R[:, 2, :]
+        y1, z1 = zt.thin_matmul(ry, p1), zt.thin_matmul(rz, p1)  # (c, T) rotated P1
+        y21, z21 = zt.thin_matmul(ry, e1), zt.thin_matmul(rz, e1)  # rotated P2 - P1
+        y31, z31 = zt.thin_matmul(ry, e2), zt.thin_matmul(rz, e2)  # rotated P3 - P1
+        nx = zt.thin_matmul(R[:, 0, :], tri_normals.T)  # x-component of the rotated normals
         with np.errstate(divide="ignore", invalid="ignore"):
-            den = (y2 - y1) * (z3 - z1) - (y3 - y1) * (z2 - z1)  # equation 7
-            u = (y1 * (z1 - z3) + z1 * (y3 - y1)) / den
-            v = (z1 * (y1 - y2) + y1 * (z2 - z1)) / den
-            inside = positive & (u >= -EDGE_TOL) & (v >= -EDGE_TOL) & (u + v <= 1.0 + EDGE_TOL)
-            t = numerator / Nx  # equation 10 with m = e_x: t = P1 . n / (m . n)
-        t = np.where(inside & (t >= -t_tol), np.maximum(t, 0.0), np.inf)
-        best = np.min(t, axis=1)
+            den = y21 * z31 - y31 * z21  # equation 7: (y2-y1)(z3-z1) - (y3-y1)(z2-z1)
+            u = (z1 * y31 - y1 * z31) / den  # y1 (z1 - z3) + z1 (y3 - y1)
+            v = (y1 * z21 - z1 * y21) / den  # z1 (y1 - y2) + y1 (z2 - z1)
+            t = numerator / nx  # equation 10 with m = e_x: t = P1 . n / (m . n)
+            # The positive-x side: a triangle can only be hit if it faces the ray
+            # (rotated normal has x > 0); with the origin inside, such a facet's
+            # plane is crossed at t >= 0, so no triangle behind the origin remains.
+            hit = (nx > 0.0) & (u >= -EDGE_TOL) & (v >= -EDGE_TOL) & (u + v <= 1.0 + EDGE_TOL)
+        best = np.min(np.where(hit, t, np.inf), axis=1)
         out[start:stop] = np.where(np.isfinite(best), best, np.nan) / lengths[start:stop]  # equation 11
     return out

@@ -34,8 +34,8 @@ NORMAL_TOL = 1e-12
 IN_FACET_TOL = 1e-12
 #: Normals closer than this (after rounding) are the same facet.
 DEDUP_DECIMALS = 10
-#: Elements of one direction-by-facet block in the vectorised ray solver.
-CHUNK_ELEMENTS = 2_000_000
+#: Elements of one direction-by-facet block in the vectorised ray solver (sized for cache).
+CHUNK_ELEMENTS = 65_536
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,330 @@
+"""The ``alloc`` command: argument parsing and output files only; the science lives in the library.
+
+Bad input prints one line, ``alloc: error: ...``, and exits with status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import json
+import math
+import os
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from .errors import AllocError
+
+__all__ = ["main"]
+
+DEFAULT_SET = "rotor8"
+
+
+class _Parser(argparse.ArgumentParser):
+    """An ArgumentParser whose errors are one line and exit status 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(2, f"alloc: error: {message} (see '{self.prog} --help')\n")
+
+
+def _build_parser() -> argparse.ArgumentParser:
+    from .rays import ALL_METHODS
+
+    parser = _Parser(prog="alloc", description=__doc__.splitlines()[0].split(":")[0] + ": control allocation tools.")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    v = sub.add_parser(
+        "verify",
+        help="compare every ray method with a reference LP on random directions (accuracy and timing)",
+        description="Solver verification: every ray method against the reference LP on N random directions "
+        "(uniform on the unit sphere), with accuracy, timing, figures and a JSON report.",
+    )
+    src = v.add_mutually_exclusive_group()
+    src.add_argument("--set", type=Path, metavar="FILE", help="JSON set file {B, u_min, u_max, origin}")
+    src.add_argument(
+        "--plant",
+        metavar="NAME",
+        help=f"a built-in set by name (default {DEFAULT_SET!r}: eight tilted eVTOL hover rotors, n_z/p_dot/r_dot, origin at hover)",
+    )
+    v.add_argument("--directions", type=int, default=10_000, metavar="N", help="number of random directions (default 10000)")
+    v.add_argument("--directions-file", type=Path, metavar="FILE", help="take the directions from a .json/.csv/.npy file instead")
+    v.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the random directions (default 0)")
+    v.add_argument("--methods", nargs="+", metavar="M", choices=ALL_METHODS, help="methods to compare (default: all installed)")
+    v.add_argument("--reference", default="lp:highs", choices=ALL_METHODS, metavar="M", help="reference method (default lp:highs)")
+    v.add_argument("--single-calls", type=int, default=2000, metavar="N", help="single-direction calls timed per geometric method (default 2000)")
+    v.add_argument("--out", type=Path, default=Path("verify-out"), metavar="DIR", help="output folder (default verify-out)")
+    v.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    v.add_argument("--quiet", action="store_true", help="no progress bar and no table")
+
+    s = sub.add_parser("scale", help="boundary scale λ of your own directions", description="λ(d) for each direction in a file.")
+    s.add_argument("--set", type=Path, required=True, metavar="FILE", help="JSON set file")
+    s.add_argument("--directions", type=Path, required=True, metavar="FILE", help=".json, .csv or .npy with one direction per row")
+    s.add_argument("--method", default="hrep", choices=ALL_METHODS, metavar="M", help="ray method (default hrep)")
+    s.add_argument("--out", type=Path, metavar="FILE", help="write .json or .csv (by its ending); default: CSV to stdout")
+
+    a = sub.add_parser("allocate", help="direct allocation of your demands", description="Direct allocation of each demand (relative to the set's origin).")
+    a.add_argument("--set", type=Path, required=True, metavar="FILE", help="JSON set file")
+    a.add_argument("--demands", type=Path, required=True, metavar="FILE", help=".json, .csv or .npy with one demand per row")
+    a.add_argument("--method", default="geometric", metavar="M", help="'geometric' (default) or an LP method")
+    a.add_argument("--out", type=Path, metavar="FILE", help="write .json or .csv (by its ending); default: JSON to stdout")
+
+    sub.add_parser("sets", help="list the built-in sets")
+    return parser
+
+
+# ----------------------------------------------------------------- helpers
+def _write_file(path: Path, text: str) -> None:
+    """Write a file through a temporary name in its folder, then rename."""
+    from .io import AtomicWriter
+
+    with AtomicWriter(path.parent if str(path.parent) else Path(".")) as w:
+        w.write_text(path.name, text)
+
+
+def _table_text(rows: list[list[str]], header: list[str]) -> str:
+    widths = [max(len(str(r[i])) for r in rows + [header]) for i in range(len(header))]
+    line = lambda r: "  ".join(str(c).rjust(w) if i else str(c).ljust(w) for i, (c, w) in enumerate(zip(r, widths)))  # noqa: E731
+    return "\n".join([line(header), line(["-" * w for w in widths])] + [line(r) for r in rows])
+
+
+def _fmt_time(seconds: float) -> str:
+    if not math.isfinite(seconds):
+        return "-"
+    if seconds < 1e-3:
+        return f"{seconds * 1e6:.3g} µs"
+    if seconds < 1:
+        return f"{seconds * 1e3:.3g} ms"
+    return f"{seconds:.3g} s"
+
+
+def _fmt_ratio(x: float) -> str:
+    return "-" if not math.isfinite(x) else f"{x:,.0f}×" if x >= 10 else f"{x:.2g}×"
+
+
+def _json_default(obj: object) -> object:
+    if isinstance(obj, (np.floating, np.integer)):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    raise TypeError(f"cannot write {type(obj).__name__} as JSON")
+
+
+def _dumps(data: object) -> str:
+    def clean(x: object) -> object:
+        if isinstance(x, float) and not math.isfinite(x):
+            return None if math.isnan(x) else ("inf" if x > 0 else "-inf")
+        if isinstance(x, dict):
+            return {k: clean(v) for k, v in x.items()}
+        if isinstance(x, (list, tuple)):
+            return [clean(v) for v in x]
+        return x
+
+    return json.dumps(clean(json.loads(json.dumps(data, default=_json_default))), indent=2) + "\n"
+
+
+def _progress_bar(total: int, quiet: bool):
+    """A tqdm bar on a terminal; nothing in CI, with --quiet or when stderr is not a terminal."""
+    if quiet or total == 0 or os.environ.get("CI") or not sys.stderr.isatty():
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit="LP", desc="LP solves", file=sys.stderr, leave=False)
+
+
+# ---------------------------------------------------------------- commands
+def _cmd_verify(args: argparse.Namespace) -> int:
+    from . import lp
+    from .io import AtomicWriter, builtin_set_path, load_rows, load_set, set_to_dict
+    from .verify import verify
+
+    if args.directions < 1:
+        raise AllocError(f"--directions must be a positive number of directions; got {args.directions}")
+    if args.single_calls < 1:
+        raise AllocError(f"--single-calls must be positive; got {args.single_calls}")
+    set_path = args.set if args.set is not None else builtin_set_path(args.plant or DEFAULT_SET)
+    ams = load_set(set_path)
+    directions = None
+    if args.directions_file is not None:
+        directions = load_rows(args.directions_file, what="directions", key="directions")
+    writer = AtomicWriter(args.out)  # checks the folder before the long run
+    n = args.directions if directions is None else directions.shape[0]
+    if args.methods is None:
+        n_lp = len(lp.available_lp_methods())
+    else:
+        n_lp = len({m for m in args.methods + [args.reference] if m in lp.LP_METHODS})
+    bar = _progress_bar(n * n_lp, args.quiet)
+    try:
+        report = verify(
+            ams,
+            n_directions=args.directions,
+            seed=args.seed,
+            directions=directions,
+            methods=args.methods,
+            reference=args.reference,
+            single_calls=args.single_calls,
+            progress=None if bar is None else bar.update,
+        )
+    finally:
+        if bar is not None:
+            bar.close()
+
+    data = {
+        "n_directions": report.n_directions,
+        "seed": report.seed,
+        "reference": report.reference,
+        "set": set_to_dict(ams) | {"file": str(set_path), "k": ams.k, "m": ams.m, "n_facets": ams.n_facets},
+        "methods": {name: rep.summary() for name, rep in report.methods.items()},
+        "disagreements": report.disagreements(),
+        "notes": {
+            "rel_err": "|λ - λ_ref| / max(|λ_ref|, 1e-12 size/|d|), per direction",
+            "total_s": "wall time for all directions: LP methods build their model and solve one LP per direction; "
+            "geometric methods make one vectorised call on a fresh set (precomputation included)",
+            "speedup_vs_scipy": "scipy total_s / method total_s, measured in this run",
+        },
+    }
+    try:
+        writer.write_text("verify.json", _dumps(data))
+        arrays = {"directions": report.directions}
+        arrays |= {f"scale_{name}": rep.scale for name, rep in report.methods.items()}
+        arrays |= {f"rel_err_{name}": rep.rel_err for name, rep in report.methods.items()}
+        arrays |= {f"per_call_s_{name}": rep.per_call_s for name, rep in report.methods.items()}
+        with open(writer.path("verify.npz"), "wb") as fh:
+            np.savez_compressed(fh, **{k.replace(":", "_"): v for k, v in arrays.items()})
+        if not args.no_figures:
+            from . import plots
+
+            label = f"{set_path.name}: k = {ams.k}, m = {ams.m}, {report.n_directions:,} directions"
+            others = {name: rep.scale for name, rep in report.methods.items() if name != report.reference}
+            ref = report.methods[report.reference]
+            if others:
+                plots.plot_scale_agreement(report.reference, ref.scale, others, writer.path("verify_scale.png"), title=f"λ against {report.reference} — {label}")
+            plots.plot_time_histogram(
+                {name: rep.per_call_s for name, rep in report.methods.items()},
+                writer.path("verify_time.png"),
+                title=f"time per single-direction call — {label}",
+            )
+            if others:
+                plots.plot_error_histogram(
+                    {name: report.methods[name].rel_err for name in others},
+                    {name: report.methods[name].tolerance for name in others},
+                    writer.path("verify_error.png"),
+                    title=f"relative disagreement with {report.reference} — {label}",
+                )
+    except BaseException:
+        writer.abort()
+        raise
+    written = writer.commit()
+
+    if not args.quiet:
+        rows = []
+        for name, rep in report.methods.items():
+            s = rep.summary()
+            rows.append(
+                [
+                    name,
+                    "reference" if name == report.reference else f"{rep.max_rel_err:.1e}",
+                    str(s["n_over_tol"]),
+                    _fmt_time(rep.per_direction_s),
+                    _fmt_time(s["per_direction_s"]["median"]),
+                    _fmt_ratio(rep.speedup_vs_scipy),
+                ]
+            )
+        header = ["method", "max rel err", "over tol", "time/direction", "median call", "speed-up vs scipy"]
+        print(f"{label_of(set_path, ams, report.n_directions)}; reference {report.reference}")
+        print(_table_text(rows, header))
+        print(f"wrote {', '.join(str(p) for p in written)}")
+    bad = report.disagreements()
+    return 1 if bad else 0
+
+
+def label_of(set_path: Path, ams, n: int) -> str:
+    return f"set {set_path.name} (k = {ams.k}, m = {ams.m}, {ams.n_facets} facets), {n:,} directions"
+
+
+def _rows_output(path: Path | None, columns: dict[str, np.ndarray], default: str) -> None:
+    """Write per-row results as CSV or JSON (by the file ending), or print them."""
+    kind = default if path is None else path.suffix.lower().lstrip(".")
+    if kind not in ("csv", "json"):
+        raise AllocError(f"--out {str(path)!r} must end in .csv or .json")
+    if kind == "json":
+        text = _dumps({name: np.asarray(col).tolist() for name, col in columns.items()})
+    else:
+        header, table = [], []
+        for name, col in columns.items():
+            col = np.asarray(col)
+            if col.ndim == 1:
+                header.append(name)
+                table.append(col[:, None])
+            else:
+                header += [f"{name}_{j}" for j in range(col.shape[1])]
+                table.append(col)
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(header)
+        for row in zip(*[t.tolist() for t in table]):
+            w.writerow([repr(v) if isinstance(v, float) else v for part in row for v in part])
+        text = buf.getvalue()
+    if path is None:
+        sys.stdout.write(text)
+    else:
+        _write_file(path, text)
+
+
+def _cmd_scale(args: argparse.Namespace) -> int:
+    from .io import load_rows, load_set
+    from .rays import solve_rays
+
+    ams = load_set(args.set)
+    d = load_rows(args.directions, what="directions", key="directions")
+    res = solve_rays(ams, d, method=args.method)
+    _rows_output(args.out, {"scale": res.scale, "status": res.status}, "csv")
+    return 0
+
+
+def _cmd_allocate(args: argparse.Namespace) -> int:
+    from .allocation import direct_allocation
+    from .io import load_rows, load_set
+
+    ams = load_set(args.set)
+    demands = load_rows(args.demands, what="demands", key="demands")
+    res = direct_allocation(ams, demands, method=args.method)
+    _rows_output(
+        args.out,
+        {"u": res.u, "scale": res.scale, "achieved": res.achieved, "status": res.status, "residual": res.residual},
+        "json",
+    )
+    return 0
+
+
+def _cmd_sets(args: argparse.Namespace) -> int:
+    from .io import builtin_set_path, builtin_sets
+
+    for name in builtin_sets():
+        data = json.loads(builtin_set_path(name).read_text(encoding="utf-8"))
+        print(f"{name}: {data.get('description', '')}")
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the ``alloc`` command; returns the exit status (0 ok, 1 disagreement found, 2 bad input)."""
+    args = _build_parser().parse_args(argv)
+    commands = {"verify": _cmd_verify, "scale": _cmd_scale, "allocate": _cmd_allocate, "sets": _cmd_sets}
+    try:
+        return commands[args.command](args)
+    except AllocError as exc:
+        print(f"alloc: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(f"alloc: error: {exc.strerror or exc}: {exc.filename or ''}".rstrip(": "), file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("alloc: interrupted; nothing was written", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,127 @@
+"""Every figure alloc draws (matplotlib, Agg backend; no figure code elsewhere).
+
+Each function takes the numbers to draw and a path, writes one PNG and closes
+its figure.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+__all__ = ["plot_scale_agreement", "plot_time_histogram", "plot_error_histogram"]
+
+#: Relative errors below this are drawn at this value on log axes (exact agreement).
+ERROR_FLOOR = 1e-17
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _grid(n: int) -> tuple[int, int]:
+    cols = min(n, 4)
+    return (n + cols - 1) // cols, cols
+
+
+def plot_scale_agreement(
+    reference_name: str,
+    reference: np.ndarray,
+    scales: dict[str, np.ndarray],
+    path: str | os.PathLike[str],
+    *,
+    title: str,
+) -> None:
+    """λ of each method against the reference, with the identity line (the paper's figure 9).
+
+    Parameters
+    ----------
+    reference_name : str
+    reference : ndarray, shape (n,)
+    scales : dict of str to ndarray, shape (n,)
+        One panel per method.
+    path : path-like
+        PNG file to write.
+    title : str
+    """
+    plt = _pyplot()
+    rows, cols = _grid(len(scales))
+    fig, axes = plt.subplots(rows, cols, figsize=(3.4 * cols, 3.3 * rows), squeeze=False, constrained_layout=True)
+    finite = reference[np.isfinite(reference)]
+    hi = float(np.max(finite)) * 1.05 if finite.size else 1.0
+    for ax, (name, lam) in zip(axes.flat, scales.items()):
+        ax.plot([0, hi], [0, hi], color="0.6", lw=1, zorder=1, label="identity")
+        ax.scatter(reference, lam, s=3, alpha=0.5, color="C0", zorder=2, rasterized=True, label="directions")
+        ax.set_xlim(0, hi)
+        ax.set_ylim(0, hi)
+        ax.set_aspect("equal")
+        ax.set_title(name, fontsize=10)
+        ax.set_xlabel(f"λ by {reference_name}")
+        ax.set_ylabel(f"λ by {name}")
+        ax.grid(alpha=0.3)
+    for ax in list(axes.flat)[len(scales) :]:
+        ax.axis("off")
+    axes.flat[0].legend(loc="upper left", fontsize=8, markerscale=3)
+    fig.suptitle(title, fontsize=11)
+    fig.savefig(path, dpi=120, format="png")
+    plt.close(fig)
+
+
+def plot_time_histogram(times: dict[str, np.ndarray], path: str | os.PathLike[str], *, title: str) -> None:
+    """Histogram of the time of single-direction calls per method on a log axis (the paper's figure 10).
+
+    Parameters
+    ----------
+    times : dict of str to ndarray
+        Seconds per call, per method.
+    path : path-like
+    title : str
+    """
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(8, 4.5), constrained_layout=True)
+    allt = np.concatenate([t[t > 0] for t in times.values()])
+    bins = np.logspace(np.log10(allt.min()) - 0.05, np.log10(allt.max()) + 0.05, 80)
+    for i, (name, t) in enumerate(times.items()):
+        med = float(np.median(t))
+        ax.hist(t, bins=bins, histtype="step", lw=1.5, color=f"C{i}", label=f"{name} (median {med * 1e6:.3g} µs)")
+    ax.set_xscale("log")
+    ax.set_xlabel("time per single-direction call [s]")
+    ax.set_ylabel("number of calls")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    ax.set_title(title, fontsize=11)
+    fig.savefig(path, dpi=120, format="png")
+    plt.close(fig)
+
+
+def plot_error_histogram(
+    errors: dict[str, np.ndarray], tolerances: dict[str, float], path: str | os.PathLike[str], *, title: str
+) -> None:
+    """Histogram of the relative disagreement with the reference, per method, on a log axis.
+
+    Exact agreement (0) is drawn at ``ERROR_FLOOR``; each method's tolerance is
+    marked with a dashed line.
+    """
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(8, 4.5), constrained_layout=True)
+    bins = np.logspace(np.log10(ERROR_FLOOR), 0, 90)
+    for i, (name, err) in enumerate(errors.items()):
+        e = np.clip(err[np.isfinite(err)], ERROR_FLOOR, 1.0)
+        ax.hist(e, bins=bins, histtype="step", lw=1.5, color=f"C{i}", label=f"{name} (max {np.max(e):.1e})")
+    for tol in sorted(set(tolerances.values())):
+        ax.axvline(tol, color="0.3", ls="--", lw=1)
+        ax.text(tol, ax.get_ylim()[1] * 0.95, f" tol {tol:.0e}", fontsize=8, va="top")
+    ax.set_xscale("log")
+    ax.set_xlabel(f"relative disagreement |λ − λ_ref| / λ_ref  (0 drawn at {ERROR_FLOOR:.0e})")
+    ax.set_ylabel("number of directions")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    ax.set_title(title, fontsize=11)
+    fig.savefig(path, dpi=120, format="png")
+    plt.close(fig)

@@ -1,0 +1,333 @@
+"""Solver verification: every ray method against a reference LP on many directions, accuracy and timing.
+
+The paper's version (Zhang et al. 2021, section 5.2, figures 9 and 10) compares
+its intersection solver with an LP on 10,000 random directions.  Here every
+method is compared with the reference (``"lp:highs"`` by default) on the same
+seeded directions:
+
+* accuracy: the relative disagreement ``|λ - λ_ref| / |λ_ref|`` per direction
+  (absolute where ``λ_ref`` is zero up to rounding), its maximum, median and
+  99th percentile, and every direction over the method's tolerance;
+* timing: the batch time (LP methods: one LP per direction, timed per call;
+  geometric methods: one vectorised call, plus single-direction calls on a
+  sample so the per-case histogram compares like with like), and speed-ups
+  against ``"scipy"`` and against the fastest LP, measured in the same run.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import lp
+from ._validate import as_directions
+from .errors import InputError
+from .geometry.ams import AttainableMomentSet
+from .geometry.directions import uniform_directions
+from .rays import GEOMETRIC_METHODS, available_methods, check_method, solve_rays
+
+__all__ = ["MethodReport", "VerifyReport", "verify", "default_tolerance", "relative_error"]
+
+#: Agreement required of exact methods (geometry and HiGHS-based LPs) and of Clarabel-based ones.
+EXACT_TOL = 1e-9
+INTERIOR_POINT_TOL = 1e-6
+
+
+def default_tolerance(method: str) -> float:
+    """Relative agreement expected of ``method`` against an exact reference."""
+    return INTERIOR_POINT_TOL if "clarabel" in method.lower() else EXACT_TOL
+
+
+def relative_error(scale: np.ndarray, reference: np.ndarray, floor: np.ndarray) -> np.ndarray:
+    """``|scale - reference| / max(|reference|, floor)``; NaN where either value is NaN.
+
+    Parameters
+    ----------
+    scale, reference : ndarray, shape (n,)
+    floor : ndarray, shape (n,)
+        The smallest λ that is not rounding noise for each direction
+        (``1e-12 * size / |d|``), so λ = 0 answers compare absolutely.
+    """
+    with np.errstate(invalid="ignore"):
+        return np.abs(scale - reference) / np.maximum(np.abs(reference), floor)
+
+
+@dataclass(frozen=True)
+class MethodReport:
+    """Accuracy and timing of one method in a verification run.
+
+    Attributes
+    ----------
+    method : str
+    scale : ndarray, shape (n,)
+        λ per direction.
+    status : ndarray of str, shape (n,)
+    rel_err : ndarray, shape (n,)
+        Relative disagreement with the reference (NaN where either failed).
+    tolerance : float
+        Agreement expected of this method.
+    total_s : float
+        Wall time for all n directions: LP methods build their model and
+        solve one LP per direction; geometric methods make one vectorised
+        call on a fresh copy of the set (so precomputation is included).
+    batch_s : float
+        Median of repeated vectorised calls once precomputed (geometric), or
+        the sum of the per-call solve times (LP).
+    per_call_s : ndarray
+        Time of each single-direction call: every LP solve, or a sample of
+        single-direction calls of a geometric method.
+    """
+
+    method: str
+    scale: np.ndarray
+    status: np.ndarray
+    rel_err: np.ndarray
+    tolerance: float
+    total_s: float
+    batch_s: float
+    per_call_s: np.ndarray
+    speedup_vs_scipy: float = float("nan")
+    speedup_vs_fastest_lp: float = float("nan")
+    single_speedup_vs_scipy: float = float("nan")
+
+    @property
+    def is_lp(self) -> bool:
+        return self.method not in GEOMETRIC_METHODS
+
+    @property
+    def over_tol(self) -> np.ndarray:
+        """Indices of directions whose disagreement exceeds the tolerance or that failed."""
+        bad = ~(self.rel_err <= self.tolerance)
+        return np.flatnonzero(bad)
+
+    def _stat(self, fn: Callable[[np.ndarray], float]) -> float:
+        finite = self.rel_err[np.isfinite(self.rel_err)]
+        return float(fn(finite)) if finite.size else float("nan")
+
+    @property
+    def max_rel_err(self) -> float:
+        """Largest relative disagreement (inf if any direction failed)."""
+        return float("inf") if np.any(np.isnan(self.rel_err)) else self._stat(np.max)
+
+    @property
+    def median_rel_err(self) -> float:
+        return self._stat(np.median)
+
+    @property
+    def p99_rel_err(self) -> float:
+        return self._stat(lambda x: np.percentile(x, 99))
+
+    @property
+    def per_direction_s(self) -> float:
+        """Total time divided by the number of directions."""
+        return self.total_s / self.scale.size
+
+    def summary(self) -> dict[str, object]:
+        """The JSON-ready numbers of this method."""
+        return {
+            "max_rel_err": self.max_rel_err,
+            "median_rel_err": self.median_rel_err,
+            "p99_rel_err": self.p99_rel_err,
+            "tolerance": self.tolerance,
+            "n_over_tol": int(self.over_tol.size),
+            "n_failed": int(np.count_nonzero(self.status != "optimal")),
+            "total_s": self.total_s,
+            "batch_s": self.batch_s,
+            "batch_per_direction_s": self.per_direction_s,
+            "per_direction_s": {
+                "median": float(np.median(self.per_call_s)),
+                "p95": float(np.percentile(self.per_call_s, 95)),
+                "n_calls": int(self.per_call_s.size),
+                "kind": "one LP per call" if self.is_lp else "single-direction calls on a sample",
+            },
+            "speedup_vs_scipy": self.speedup_vs_scipy,
+            "single_call_speedup_vs_scipy": self.single_speedup_vs_scipy,
+            "speedup_vs_fastest_lp": self.speedup_vs_fastest_lp,
+        }
+
+
+@dataclass(frozen=True)
+class VerifyReport:
+    """All methods of one verification run on one set.
+
+    Attributes
+    ----------
+    ams : AttainableMomentSet
+    directions : ndarray, shape (n, k)
+    seed : int or None
+        Seed of the random directions (None when they came from the caller).
+    reference : str
+    methods : dict of str to MethodReport
+    """
+
+    ams: AttainableMomentSet
+    directions: np.ndarray
+    seed: int | None
+    reference: str
+    methods: dict[str, MethodReport] = field(default_factory=dict)
+
+    @property
+    def n_directions(self) -> int:
+        return int(self.directions.shape[0])
+
+    def disagreements(self, limit: int | None = None) -> list[dict[str, object]]:
+        """Every direction over tolerance, each with both values (normally none)."""
+        ref = self.methods[self.reference].scale
+        out = []
+        for name, rep in self.methods.items():
+            for i in rep.over_tol[:limit]:
+                out.append(
+                    {
+                        "method": name,
+                        "index": int(i),
+                        "direction": self.directions[i].tolist(),
+                        "scale": float(rep.scale[i]),
+                        "reference_scale": float(ref[i]),
+                        "rel_err": float(rep.rel_err[i]),
+                        "status": str(rep.status[i]),
+                    }
+                )
+        return out
+
+
+def _time_geometric(
+    ams: AttainableMomentSet, d: np.ndarray, method: str, *, repeats: int, single_calls: int, rng: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray, float, float, np.ndarray]:
+    fresh = AttainableMomentSet(ams.B, ams.u_min, ams.u_max, origin=ams.origin)  # nothing precomputed
+    clock = time.perf_counter
+    t0 = clock()
+    res = solve_rays(fresh, d, method=method)
+    total = clock() - t0
+    batches = []
+    for _ in range(repeats):
+        t0 = clock()
+        solve_rays(fresh, d, method=method)
+        batches.append(clock() - t0)
+    sample = rng.choice(d.shape[0], size=min(single_calls, d.shape[0]), replace=False)
+    per_call = np.empty(sample.size)
+    for j, i in enumerate(sample):
+        row = d[i : i + 1]
+        t0 = clock()
+        solve_rays(fresh, row, method=method)
+        per_call[j] = clock() - t0
+    return res.scale, res.status, total, float(np.median(batches)), per_call
+
+
+def verify(
+    ams: AttainableMomentSet,
+    *,
+    n_directions: int = 10_000,
+    seed: int = 0,
+    directions: object = None,
+    methods: Sequence[str] | None = None,
+    reference: str = "lp:highs",
+    tolerance: float | None = None,
+    repeats: int = 3,
+    single_calls: int = 2_000,
+    progress: Callable[[int], None] | None = None,
+) -> VerifyReport:
+    """Compare ray methods with a reference on many directions: accuracy and timing.
+
+    Parameters
+    ----------
+    ams : AttainableMomentSet
+    n_directions : int
+        Number of random directions, uniform on the unit sphere of R^k
+        (ignored when ``directions`` is given).
+    seed : int
+        Seed of the random directions and of the single-call sample.
+    directions : array_like, shape (n, k), optional
+        The caller's own directions instead of random ones.
+    methods : sequence of str, optional
+        Methods to compare (default: every installed method that applies to
+        the set; ``"triangles"`` needs k = 3 and a full-dimensional set).
+        The reference is always included.
+    reference : str
+        The method every other is compared with.
+    tolerance : float, optional
+        One relative tolerance for all methods (default 1e-9, or 1e-6 for
+        Clarabel-based methods).
+    repeats : int
+        Repeated vectorised calls of each geometric method, for ``batch_s``.
+    single_calls : int
+        Size of the sample of single-direction calls per geometric method.
+    progress : callable, optional
+        Called with the number of LP solves just finished (for a progress bar).
+
+    Returns
+    -------
+    VerifyReport
+    """
+    if not isinstance(ams, AttainableMomentSet):
+        raise InputError(f"ams must be an AttainableMomentSet; got {type(ams).__name__}")
+    reference = check_method(reference)
+    if directions is None:
+        d = uniform_directions(n_directions, ams.k, seed=seed)
+        used_seed: int | None = seed
+    else:
+        d = as_directions(directions, ams.k)
+        used_seed = None
+    if methods is None:
+        chosen = [m for m in available_methods() if _applies(ams, m)]
+    else:
+        chosen = [check_method(m) for m in methods]
+        for m in chosen:
+            if not _applies(ams, m):
+                raise InputError(
+                    f"method {m!r} does not apply to this set (k = {ams.k}, rank {ams.rank}); "
+                    "'triangles' needs k = 3 and 'qhull' a full-dimensional set with m <= 20"
+                )
+    if reference not in chosen:
+        chosen.insert(0, reference)
+    for m in chosen:
+        if m in lp.LP_METHODS and m not in lp.available_lp_methods():
+            lp.make_lp_solver(m, ams)  # raises SolverUnavailableError naming the package
+    if tolerance is not None and not tolerance > 0:
+        raise InputError(f"tolerance must be a positive number; got {tolerance!r}")
+
+    rng = np.random.default_rng(seed)
+    raw: dict[str, tuple] = {}
+    order = [reference] + [m for m in chosen if m != reference]
+    for m in order:
+        if m in GEOMETRIC_METHODS:
+            raw[m] = _time_geometric(ams, d, m, repeats=repeats, single_calls=single_calls, rng=rng)
+        else:
+            t0 = time.perf_counter()
+            res = solve_rays(ams, d, method=m, progress=progress)
+            total = time.perf_counter() - t0
+            raw[m] = (res.scale, res.status, total, float(np.sum(res.seconds)), res.seconds)
+
+    ref_scale = raw[reference][0]
+    floor = 1e-12 * ams.size / np.linalg.norm(d, axis=1)
+    lp_totals = {m: raw[m][2] for m in order if m in lp.LP_METHODS}
+    fastest_lp = min(lp_totals.values()) if lp_totals else float("nan")
+    scipy_total = raw["scipy"][2] if "scipy" in raw else float("nan")
+    scipy_call = float(np.median(raw["scipy"][4])) if "scipy" in raw else float("nan")
+    reports = {}
+    for m in order:
+        scale, status, total, batch, per_call = raw[m]
+        reports[m] = MethodReport(
+            method=m,
+            scale=scale,
+            status=np.asarray(status).astype(str),
+            rel_err=relative_error(scale, ref_scale, floor),
+            tolerance=default_tolerance(m) if tolerance is None else float(tolerance),
+            total_s=total,
+            batch_s=batch,
+            per_call_s=per_call,
+            speedup_vs_scipy=scipy_total / total,
+            speedup_vs_fastest_lp=fastest_lp / total,
+            single_speedup_vs_scipy=scipy_call / float(np.median(per_call)),
+        )
+    return VerifyReport(ams=ams, directions=d, seed=used_seed, reference=reference, methods=reports)
+
+
+def _applies(ams: AttainableMomentSet, method: str) -> bool:
+    if method == "triangles":
+        return ams.k == 3 and not ams.is_flat
+    if method == "qhull":
+        return not ams.is_flat and ams.m <= 20
+    return True

@@ -1,0 +1,195 @@
+"""The verification harness and the ``alloc`` command line."""
+
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+import alloc
+from alloc import boundary_scale, direct_allocation
+from alloc.cli import main
+from alloc.io import builtin_set_path, builtin_sets, load_set
+from alloc.verify import relative_error, verify
+from conftest import random_set
+
+FAST = ["hrep", "triangles", "qhull", "lp:highs", "lp:clarabel", "scipy"]
+
+
+@pytest.fixture
+def set_file(tmp_path: Path) -> Path:
+    ams = random_set(3, 6, seed=4)
+    path = tmp_path / "set.json"
+    path.write_text(json.dumps({"B": ams.B.tolist(), "u_min": ams.u_min.tolist(), "u_max": ams.u_max.tolist(), "origin": ams.origin.tolist()}))
+    return path
+
+
+def test_builtin_rotor_set_is_the_hover_set():
+    """The default set: 8 rotors, k = 3, origin at hover (n_z = 1), mirror-symmetric roll columns."""
+    assert "rotor8" in builtin_sets()
+    ams = load_set(builtin_set_path("rotor8"))
+    assert (ams.k, ams.m) == (3, 8)
+    assert_allclose(ams.origin, [1.0, 0.0, 0.0])
+    assert_allclose(ams.B[1, :4], -ams.B[1, 4:], rtol=1e-12)  # left and right booms roll opposite ways
+    assert_allclose(ams.B[0], ams.B[0, 0])  # equal tilt magnitude: equal n_z per rotor
+    assert ams.contains(ams.origin)[0]
+
+
+def test_verify_reports_exact_agreement_and_consistent_numbers():
+    ams = random_set(3, 7, seed=12)
+    report = verify(ams, n_directions=300, seed=3, methods=FAST, single_calls=50, repeats=1)
+    assert report.n_directions == 300 and report.reference == "lp:highs"
+    ref = report.methods["lp:highs"].scale
+    assert_allclose(ref, boundary_scale(ams, alloc.uniform_directions(300, 3, seed=3)), rtol=1e-9)
+    for name, rep in report.methods.items():
+        assert rep.max_rel_err <= rep.tolerance, name
+        assert rep.over_tol.size == 0, name
+        assert rep.median_rel_err <= rep.p99_rel_err <= rep.max_rel_err, name
+        summary = rep.summary()
+        assert summary["n_over_tol"] == 0
+        assert summary["per_direction_s"]["median"] > 0
+        assert rep.per_call_s.size == (300 if rep.is_lp else 50)
+    scipy = report.methods["scipy"]
+    assert report.methods["hrep"].speedup_vs_scipy == pytest.approx(scipy.total_s / report.methods["hrep"].total_s)
+    assert report.disagreements() == []
+
+
+def test_verify_lists_every_disagreeing_direction():
+    """A tolerance below what Clarabel reaches must flag directions, each with both values."""
+    ams = random_set(3, 6, seed=1)
+    report = verify(ams, n_directions=100, methods=["hrep", "lp:clarabel"], tolerance=1e-15, single_calls=10, repeats=1)
+    bad = [row for row in report.disagreements() if row["method"] == "lp:clarabel"]
+    assert len(bad) == report.methods["lp:clarabel"].over_tol.size > 0
+    row = bad[0]
+    assert row["scale"] != row["reference_scale"]
+    assert row["rel_err"] == pytest.approx(abs(row["scale"] - row["reference_scale"]) / row["reference_scale"])
+
+
+def test_relative_error_uses_a_floor_at_zero():
+    err = relative_error(np.array([1.0, 1e-20, np.nan]), np.array([1.0 + 1e-10, 0.0, 1.0]), np.full(3, 1e-12))
+    assert err[0] == pytest.approx(1e-10 / (1 + 1e-10))
+    assert err[1] == pytest.approx(1e-8)
+    assert np.isnan(err[2])
+
+
+def test_verify_rejects_a_method_that_does_not_apply():
+    with pytest.raises(alloc.AllocError, match=r"'triangles' does not apply to this set \(k = 4"):
+        verify(random_set(4, 6, seed=0), n_directions=10, methods=["triangles"])
+
+
+def test_cli_verify_writes_report_and_figures(tmp_path, capsys):
+    out = tmp_path / "out"
+    code = main(["verify", "--directions", "200", "--methods", "hrep", "triangles", "qhull", "scipy", "--single-calls", "20", "--out", str(out)])
+    assert code == 0
+    data = json.loads((out / "verify.json").read_text())
+    assert data["n_directions"] == 200 and data["reference"] == "lp:highs" and data["seed"] == 0
+    assert set(data["set"]) >= {"B", "u_min", "u_max", "origin"}
+    for name in ("lp:highs", "hrep", "triangles", "qhull", "scipy"):
+        m = data["methods"][name]
+        assert set(m) >= {"max_rel_err", "median_rel_err", "p99_rel_err", "n_over_tol", "total_s", "per_direction_s", "speedup_vs_scipy"}
+        assert m["max_rel_err"] <= 1e-9 and m["n_over_tol"] == 0
+    arrays = np.load(out / "verify.npz")
+    assert arrays["directions"].shape == (200, 3)
+    assert_allclose(arrays["scale_hrep"], arrays["scale_lp_highs"], rtol=1e-9)
+    for fig in ("verify_scale.png", "verify_time.png", "verify_error.png"):
+        assert (out / fig).stat().st_size > 10_000
+    printed = capsys.readouterr().out
+    assert "speed-up vs scipy" in printed and "triangles" in printed
+
+
+def test_cli_failed_run_leaves_a_good_report_untouched(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["verify", "--directions", "50", "--methods", "hrep", "--no-figures", "--single-calls", "5", "--out", str(out), "--quiet"]) == 0
+    before = (out / "verify.json").read_bytes()
+    bad = tmp_path / "bad.json"
+    bad.write_text('{"B": [[1, 0], [0, 1]], "u_min": [0, 0], "u_max": [1, 1], "origin": [5, 5]}')
+    assert main(["verify", "--set", str(bad), "--out", str(out)]) == 2
+    assert (out / "verify.json").read_bytes() == before
+    assert not list(out.glob(".*.tmp"))
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "outside the set" in err[0]
+
+
+@pytest.mark.parametrize(
+    "argv,pattern",
+    [
+        (["verify", "--set", "/nonexistent/set.json"], r"set file '/nonexistent/set.json' does not exist"),
+        (["verify", "--plant", "nope"], r"unknown built-in set 'nope'; expected one of: rotor8"),
+        (["verify", "--directions", "0"], r"--directions must be a positive number"),
+        (["verify", "--methods", "simplex"], r"invalid choice: 'simplex'"),
+        (["scale", "--set", "SET", "--directions", "/nonexistent.csv"], r"directions file '/nonexistent.csv' does not exist"),
+        (["allocate", "--set", "SET", "--demands", "DEMANDS", "--method", "pinv"], r"unknown allocation method 'pinv'"),
+        (["verify", "--out", "/proc/alloc-cannot-write"], r"output folder '/proc/alloc-cannot-write' cannot be created"),
+    ],
+)
+def test_cli_bad_input_is_one_line_and_status_2(argv, pattern, set_file, tmp_path, capsys):
+    demands = tmp_path / "demands.csv"
+    demands.write_text("1,0,0\n")
+    argv = [str(set_file) if a == "SET" else str(demands) if a == "DEMANDS" else a for a in argv]
+    assert run_cli(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1
+    assert re.search(pattern, err[0]), err[0]
+
+
+def run_cli(argv: list[str]) -> int:
+    """The exit status of ``alloc argv``, whether main returns it or argparse exits."""
+    try:
+        return main(argv)
+    except SystemExit as exc:
+        return int(exc.code)
+
+
+@pytest.mark.parametrize(
+    "content,pattern",
+    [
+        ("{not json", r"is not valid JSON"),
+        ('{"B": [[1, 0], [0, 1]]}', r"lacks key\(s\) u_min, u_max"),
+        ('{"B": [[1, 0], [0, 1]], "u_min": [0], "u_max": [1, 1]}', r"u_min has length 1; expected 2"),
+        ("[1, 2]", r"must hold a JSON object"),
+    ],
+)
+def test_cli_malformed_set_files(content, pattern, tmp_path, capsys):
+    path = tmp_path / "set.json"
+    path.write_text(content)
+    assert main(["verify", "--set", str(path), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1
+    assert re.search(pattern, err[0]), err[0]
+
+
+def test_cli_scale_and_allocate_round_trip(set_file, tmp_path):
+    ams = load_set(set_file)
+    d = alloc.uniform_directions(20, 3, seed=1)
+    dfile = tmp_path / "d.csv"
+    dfile.write_text("x,y,z\n" + "\n".join(",".join(repr(float(v)) for v in row) for row in d))
+    out = tmp_path / "lam.json"
+    assert main(["scale", "--set", str(set_file), "--directions", str(dfile), "--method", "triangles", "--out", str(out)]) == 0
+    assert_allclose(json.loads(out.read_text())["scale"], boundary_scale(ams, d), rtol=1e-12)
+    out_csv = tmp_path / "lam.csv"
+    assert main(["scale", "--set", str(set_file), "--directions", str(dfile), "--out", str(out_csv)]) == 0
+    rows = out_csv.read_text().splitlines()
+    assert rows[0] == "scale,status" and len(rows) == 21
+    demands = tmp_path / "demands.json"
+    demands.write_text(json.dumps({"demands": (0.5 * d).tolist()}))
+    res_file = tmp_path / "u.json"
+    assert main(["allocate", "--set", str(set_file), "--demands", str(demands), "--out", str(res_file)]) == 0
+    res = json.loads(res_file.read_text())
+    expected = direct_allocation(ams, 0.5 * d)
+    assert_allclose(res["u"], expected.u, atol=1e-12)
+    assert_allclose(np.array(res["u"]) @ ams.B.T, res["achieved"], atol=1e-12)
+
+
+def test_python_m_alloc_runs_and_import_is_quiet():
+    """`python -m alloc sets` works, and importing alloc prints nothing and loads no LP solver."""
+    run = subprocess.run([sys.executable, "-m", "alloc", "sets"], capture_output=True, text=True, check=True)
+    assert run.stdout.startswith("rotor8: ")
+    code = "import sys, alloc; print(sorted(m for m in ('cvxpy', 'highspy', 'clarabel', 'matplotlib') if m in sys.modules))"
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert run.stdout.strip() == "[]" and run.stderr == ""
