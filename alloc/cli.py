@@ -201,7 +201,14 @@ def _cmd_verify(args: argparse.Namespace) -> int:
             others = {name: rep.scale for name, rep in report.methods.items() if name != report.reference}
             ref = report.methods[report.reference]
             if others:
-                plots.plot_scale_agreement(report.reference, ref.scale, others, writer.path("verify_scale.png"), title=f"λ against {report.reference} — {label}")
+                plots.plot_scale_agreement(
+                    report.reference,
+                    ref.scale,
+                    others,
+                    {name: report.methods[name].rel_err for name in others},
+                    writer.path("verify_scale.png"),
+                    title=f"λ against {report.reference} — {label}",
+                )
             plots.plot_time_histogram(
                 {name: rep.per_call_s for name, rep in report.methods.items()},
                 writer.path("verify_time.png"),

@@ -25,6 +25,23 @@ def _pyplot():
     return plt
 
 
+#: One colour per method, the same in every figure.
+METHOD_COLOURS = {
+    "hrep": "C1",
+    "triangles": "C2",
+    "qhull": "C3",
+    "lp:highs": "C0",
+    "lp:clarabel": "C4",
+    "cvxpy:HIGHS": "C5",
+    "cvxpy:CLARABEL": "C6",
+    "scipy": "C7",
+}
+
+
+def _colour(name: str, i: int) -> str:
+    return METHOD_COLOURS.get(name, f"C{(i + 8) % 10}")
+
+
 def _grid(n: int) -> tuple[int, int]:
     cols = min(n, 4)
     return (n + cols - 1) // cols, cols
@@ -34,6 +51,7 @@ def plot_scale_agreement(
     reference_name: str,
     reference: np.ndarray,
     scales: dict[str, np.ndarray],
+    errors: dict[str, np.ndarray],
     path: str | os.PathLike[str],
     *,
     title: str,
@@ -46,6 +64,8 @@ def plot_scale_agreement(
     reference : ndarray, shape (n,)
     scales : dict of str to ndarray, shape (n,)
         One panel per method.
+    errors : dict of str to ndarray, shape (n,)
+        Relative disagreement per method; its maximum is printed in the panel.
     path : path-like
         PNG file to write.
     title : str
@@ -55,9 +75,14 @@ def plot_scale_agreement(
     fig, axes = plt.subplots(rows, cols, figsize=(3.4 * cols, 3.3 * rows), squeeze=False, constrained_layout=True)
     finite = reference[np.isfinite(reference)]
     hi = float(np.max(finite)) * 1.05 if finite.size else 1.0
-    for ax, (name, lam) in zip(axes.flat, scales.items()):
+    for i, (ax, (name, lam)) in enumerate(zip(axes.flat, scales.items())):
         ax.plot([0, hi], [0, hi], color="0.6", lw=1, zorder=1, label="identity")
-        ax.scatter(reference, lam, s=3, alpha=0.5, color="C0", zorder=2, rasterized=True, label="directions")
+        ax.scatter(reference, lam, s=3, alpha=0.5, color=_colour(name, i), zorder=2, rasterized=True, label="directions")
+        err = errors[name]
+        worst = float(np.nanmax(err)) if np.any(np.isfinite(err)) else float("nan")
+        failed = int(np.count_nonzero(~np.isfinite(lam)))
+        note = f"max rel. err {worst:.1e}" + (f"\n{failed} failed" if failed else "")
+        ax.text(0.97, 0.05, note, transform=ax.transAxes, ha="right", va="bottom", fontsize=8)
         ax.set_xlim(0, hi)
         ax.set_ylim(0, hi)
         ax.set_aspect("equal")
@@ -89,7 +114,8 @@ def plot_time_histogram(times: dict[str, np.ndarray], path: str | os.PathLike[st
     bins = np.logspace(np.log10(allt.min()) - 0.05, np.log10(allt.max()) + 0.05, 80)
     for i, (name, t) in enumerate(times.items()):
         med = float(np.median(t))
-        ax.hist(t, bins=bins, histtype="step", lw=1.5, color=f"C{i}", label=f"{name} (median {med * 1e6:.3g} µs)")
+        label = f"{name}: median {med * 1e6:.3g} µs, {t.size:,} calls"
+        ax.hist(t, bins=bins, histtype="step", lw=1.5, color=_colour(name, i), label=label)
     ax.set_xscale("log")
     ax.set_xlabel("time per single-direction call [s]")
     ax.set_ylabel("number of calls")
@@ -113,7 +139,7 @@ def plot_error_histogram(
     bins = np.logspace(np.log10(ERROR_FLOOR), 0, 90)
     for i, (name, err) in enumerate(errors.items()):
         e = np.clip(err[np.isfinite(err)], ERROR_FLOOR, 1.0)
-        ax.hist(e, bins=bins, histtype="step", lw=1.5, color=f"C{i}", label=f"{name} (max {np.max(e):.1e})")
+        ax.hist(e, bins=bins, histtype="step", lw=1.5, color=_colour(name, i), label=f"{name} (max {np.max(e):.1e})")
     for tol in sorted(set(tolerances.values())):
         ax.axvline(tol, color="0.3", ls="--", lw=1)
         ax.text(tol, ax.get_ylim()[1] * 0.95, f" tol {tol:.0e}", fontsize=8, va="top")
