@@ -34,6 +34,7 @@ __all__ = [
     "CHECK_RTOL",
     "HIGHS_FEASIBILITY_TOL",
     "quiet_highs",
+    "importable",
     "LAM_CLAMP",
 ]
 
@@ -323,6 +324,17 @@ def check_solution(
     return LPSolution(
         scale=lam, u=u, status="optimal", message=message, residual=residual, bound_violation=violation
     )
+
+
+def importable(module: str) -> bool:
+    """True if ``module`` imports (a backend's ``is_available``)."""
+    import importlib
+
+    try:
+        importlib.import_module(module)
+    except ImportError:
+        return False
+    return True
 
 
 def require_package(module: str, method: str, pip_name: str | None = None) -> ModuleType:

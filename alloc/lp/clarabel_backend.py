@@ -24,7 +24,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._common import LPSolution, RayProblem, SetData, as_direction, check_solution, failed_solution, require_package
+from ._common import (
+    LPSolution,
+    RayProblem,
+    SetData,
+    as_direction,
+    check_solution,
+    failed_solution,
+    importable,
+    require_package,
+)
 
 __all__ = ["ClarabelRaySolver", "CLARABEL_TOL"]
 
@@ -59,11 +68,7 @@ class ClarabelRaySolver:
     @classmethod
     def is_available(cls) -> bool:
         """True if clarabel imports."""
-        try:
-            import clarabel  # noqa: F401
-        except ImportError:
-            return False
-        return True
+        return importable("clarabel")
 
     def __init__(self, ams: SetData, *, warm_start: bool = True) -> None:
         clarabel = require_package("clarabel", self.method)

@@ -20,6 +20,7 @@ from ._common import (
     as_direction,
     check_solution,
     failed_solution,
+    importable,
     quiet_highs,
     require_package,
 )
@@ -56,11 +57,7 @@ class HighsRaySolver:
     @classmethod
     def is_available(cls) -> bool:
         """True if highspy imports."""
-        try:
-            import highspy  # noqa: F401
-        except ImportError:
-            return False
-        return True
+        return importable("highspy")
 
     def __init__(self, ams: SetData, *, warm_start: bool = True) -> None:
         highspy = require_package("highspy", self.method)

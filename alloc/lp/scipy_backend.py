@@ -17,6 +17,7 @@ from ._common import (
     as_direction,
     check_solution,
     failed_solution,
+    importable,
     require_package,
 )
 
@@ -52,11 +53,7 @@ class ScipyRaySolver:
     @classmethod
     def is_available(cls) -> bool:
         """True if scipy.optimize imports."""
-        try:
-            import scipy.optimize  # noqa: F401
-        except ImportError:
-            return False
-        return True
+        return importable("scipy.optimize")
 
     def __init__(self, ams: SetData, *, warm_start: bool = True) -> None:
         optimize = require_package("scipy.optimize", self.method, "scipy")
