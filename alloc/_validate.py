@@ -13,9 +13,9 @@ from .errors import DirectionError, NonFiniteError, ShapeError
 __all__ = ["as_vector", "as_matrix", "as_points", "as_directions", "as_finite_float"]
 
 
-def _as_float_array(value: object, name: str) -> np.ndarray:
+def _as_float_array(value: object, name: str, *, copy: bool = True) -> np.ndarray:
     try:
-        arr = np.array(value, dtype=float)
+        arr = np.array(value, dtype=float) if copy else np.asarray(value, dtype=float)
     except (TypeError, ValueError) as exc:
         raise ShapeError(
             f"{name} must be an array of numbers; got {type(value).__name__} that numpy cannot read as float ({exc})"
@@ -74,8 +74,11 @@ def as_matrix(value: object, name: str, *, min_rows: int = 1, min_cols: int = 1)
 
 
 def as_points(value: object, k: int, name: str = "points") -> np.ndarray:
-    """Return points as a finite (n, k) float array; a single point (k,) becomes (1, k)."""
-    arr = _as_float_array(value, name)
+    """Return points as a finite (n, k) float array; a single point (k,) becomes (1, k).
+
+    A float64 array is used as it is, not copied: callers only read it.
+    """
+    arr = _as_float_array(value, name, copy=False)
     if arr.ndim == 1:
         arr = arr[None, :]
     if arr.ndim != 2 or arr.shape[1] != k:
@@ -92,8 +95,7 @@ def as_directions(value: object, k: int, name: str = "directions") -> np.ndarray
     A single direction of shape (k,) is accepted and returned as shape (1, k).
     """
     arr = as_points(value, k, name)
-    norms = np.linalg.norm(arr, axis=1)
-    zero = np.flatnonzero(norms == 0.0)
+    zero = np.flatnonzero(~np.any(arr != 0.0, axis=1))
     if zero.size:
         raise DirectionError(
             f"{name} row {int(zero[0])} has zero length ({zero.size} zero row(s) in all); "

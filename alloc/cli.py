@@ -182,7 +182,7 @@ def _cmd_verify(args: argparse.Namespace) -> int:
         "notes": {
             "rel_err": "|λ - λ_ref| / max(|λ_ref|, 1e-12 size/|d|), per direction",
             "total_s": "wall time for all directions: LP methods build their model and solve one LP per direction; "
-            "geometric methods make one vectorised call on a fresh set (precomputation included)",
+            "geometric methods make one vectorised call on a fresh set (precomputation included), median of 3",
             "speedup_vs_scipy": "scipy total_s / method total_s, measured in this run",
         },
     }

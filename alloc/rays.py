@@ -76,11 +76,9 @@ def check_method(method: object) -> str:
 
 
 def _leaving(ams: AttainableMomentSet, d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Reduced coordinates of directions and a mask of those that leave a flat set."""
+    """Reduced coordinates of directions and a mask of those that leave the (flat) set."""
     Q = ams.basis
-    reduced = d @ Q
-    if not ams.is_flat:
-        return reduced, np.zeros(d.shape[0], dtype=bool)
+    reduced = zt.thin_matmul(d, Q)
     off = np.linalg.norm(d - reduced @ Q.T, axis=1)
     return reduced, off > LEAVE_TOL * np.linalg.norm(d, axis=1)
 
@@ -94,6 +92,8 @@ def hrep_scale(ams: AttainableMomentSet, d: np.ndarray) -> tuple[np.ndarray, np.
     n = d.shape[0]
     if ams.rank == 0:
         return np.zeros(n), np.full(n, -1, dtype=np.intp)
+    if not ams.is_flat:  # the lifted normals are the facets, in the same order
+        return zt.ray_scale_hrep(ams.normals, ams.offsets, d)
     reduced, leaving = _leaving(ams, d)
     facets = ams.facets
     scale, facet = zt.ray_scale_hrep(facets.normals, facets.offsets, reduced)
@@ -115,7 +115,7 @@ def _triangles_scale(ams: AttainableMomentSet, d: np.ndarray) -> np.ndarray:
         return triangles.facet_triangles(Q.T @ ams.generators, Q.T @ (ams.centre - ams.origin), ams.facets)
 
     tris, normals, offsets = ams.derived("triangles", build)
-    return triangles.ray_scale_triangles(tris, normals, offsets, d @ ams.basis)
+    return triangles.ray_scale_triangles(tris, normals, offsets, zt.thin_matmul(d, ams.basis))
 
 
 def _qhull_scale(ams: AttainableMomentSet, d: np.ndarray) -> np.ndarray:
@@ -168,10 +168,15 @@ def solve_rays(
             scale = _triangles_scale(ams, d)
         else:
             scale = _qhull_scale(ams, d)
-        status = np.where(np.isfinite(scale), "optimal", "failed")
+        finite = np.isfinite(scale)
+        if finite.all():
+            status = np.full(n, "optimal")
+        else:
+            status = np.where(finite, "optimal", "failed")
+            scale = np.where(finite, scale, np.nan)
         if progress is not None:
             progress(n)
-        return RayResult(method, np.where(np.isfinite(scale), scale, np.nan), status)
+        return RayResult(method, scale, status)
 
     solver = lp.make_lp_solver(method, ams, warm_start=warm_start)
     scale = np.empty(n)

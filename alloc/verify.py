@@ -72,7 +72,8 @@ class MethodReport:
     total_s : float
         Wall time for all n directions: LP methods build their model and
         solve one LP per direction; geometric methods make one vectorised
-        call on a fresh copy of the set (so precomputation is included).
+        call on a fresh copy of the set, precomputation (triangles, qhull
+        facets) included, median of ``repeats`` such calls.
     batch_s : float
         Median of repeated vectorised calls once precomputed (geometric), or
         the sum of the per-call solve times (LP).
@@ -196,11 +197,14 @@ class VerifyReport:
 def _time_geometric(
     ams: AttainableMomentSet, d: np.ndarray, method: str, *, repeats: int, single_calls: int, rng: np.random.Generator
 ) -> tuple[np.ndarray, np.ndarray, float, float, np.ndarray]:
-    fresh = AttainableMomentSet(ams.B, ams.u_min, ams.u_max, origin=ams.origin)  # nothing precomputed
+    """λ, status, median full-call time (precomputation included), median warm batch time, single-call times."""
     clock = time.perf_counter
-    t0 = clock()
-    res = solve_rays(fresh, d, method=method)
-    total = clock() - t0
+    totals = []
+    for _ in range(repeats):
+        fresh = AttainableMomentSet(ams.B, ams.u_min, ams.u_max, origin=ams.origin)  # nothing precomputed
+        t0 = clock()
+        res = solve_rays(fresh, d, method=method)
+        totals.append(clock() - t0)
     batches = []
     for _ in range(repeats):
         t0 = clock()
@@ -213,7 +217,7 @@ def _time_geometric(
         t0 = clock()
         solve_rays(fresh, row, method=method)
         per_call[j] = clock() - t0
-    return res.scale, res.status, total, float(np.median(batches)), per_call
+    return res.scale, res.status, float(np.median(totals)), float(np.median(batches)), per_call
 
 
 def verify(
@@ -251,7 +255,8 @@ def verify(
         One relative tolerance for all methods (default 1e-9, or 1e-6 for
         Clarabel-based methods).
     repeats : int
-        Repeated vectorised calls of each geometric method, for ``batch_s``.
+        Repeated vectorised calls of each geometric method (fresh and warm),
+        whose medians are ``total_s`` and ``batch_s``.
     single_calls : int
         Size of the sample of single-direction calls per geometric method.
     progress : callable, optional

@@ -1,0 +1,387 @@
+"""Plant files: the aircraft as alloc reads it (TOML, SI units in key names, angles in degrees).
+
+A plant file has the tables ``[environment]`` (``g_m_s2``, ``rho_kg_m3``),
+``[mass]`` (``mass_kg``, ``inertia_kg_m2`` = {xx, yy, zz, xy, xz, yz}),
+``[rotor_type]`` (``diameter_m``, ``thrust_coefficient``,
+``torque_coefficient``, ``omega_min_rad_s``, ``omega_max_rad_s``), an array
+``[[rotors]]`` (``name``, ``position_m``, ``thrust_axis``, ``tilt_axis``,
+``tilt_deg``, ``spin``) and optionally ``[aero]`` with ``reference``, ``wing``,
+``horizontal_tail``, ``vertical_tail``, ``fuselage`` and ``[[aero.booms]]``.
+Body axes are forward-right-down about the centre of gravity.  Every key is
+checked on load; an error names the key, what it found and what it expected.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import DataFileError
+
+__all__ = [
+    "Rotor",
+    "LiftingSurface",
+    "Body",
+    "Aero",
+    "Plant",
+    "load_plant",
+    "plant_path",
+    "builtin_plants",
+    "inertia_tensor",
+]
+
+
+@dataclass(frozen=True)
+class Rotor:
+    """One propulsive unit.
+
+    Attributes
+    ----------
+    name : str
+    position_m : ndarray, shape (3,)
+        Hub position relative to the CG, body axes [m].
+    thrust_axis : ndarray, shape (3,)
+        Unit thrust direction before tilt (e.g. (0, 0, -1), up).
+    tilt_axis : ndarray, shape (3,)
+        Unit axis the rotor tilts about (right-hand rule).
+    tilt_rad : float
+        Tilt of the file's preliminary design [rad].
+    spin : int
+        +1: turns right-handed about its thrust direction, so the reaction
+        torque on the airframe is ``-N * thrust direction``; -1: the opposite.
+    """
+
+    name: str
+    position_m: np.ndarray
+    thrust_axis: np.ndarray
+    tilt_axis: np.ndarray
+    tilt_rad: float
+    spin: int
+
+
+@dataclass(frozen=True)
+class LiftingSurface:
+    """A wing or tail surface: planform area, span, mean chord, aerodynamic centre."""
+
+    area_m2: float
+    span_m: float
+    chord_m: float
+    position_m: np.ndarray
+
+
+@dataclass(frozen=True)
+class Body:
+    """A slender body (fuselage, boom) along body x: length, diameter, centre."""
+
+    length_m: float
+    diameter_m: float
+    position_m: np.ndarray
+
+
+@dataclass(frozen=True)
+class Aero:
+    """Aerodynamic description of the airframe (reference values and components)."""
+
+    area_m2: float
+    span_m: float
+    chord_m: float
+    wing: LiftingSurface | None
+    horizontal_tail: LiftingSurface | None
+    vertical_tail: LiftingSurface | None
+    fuselage: Body | None
+    booms: tuple[Body, ...]
+
+
+@dataclass(frozen=True)
+class Plant:
+    """An aircraft: mass properties, rotors and (optionally) its aerodynamic build-up.
+
+    Attributes
+    ----------
+    name : str
+    mass_kg, g_m_s2, rho_kg_m3 : float
+    inertia_kg_m2 : ndarray, shape (3, 3)
+        Inertia tensor about the CG, body axes, positive definite.
+    diameter_m, thrust_coefficient, torque_coefficient : float
+        Rotor type: ``T = C_T ρ D^4 ω^2/(4π^2)``, ``N = C_N ρ D^5 ω^2/(4π^2)``.
+    omega_min_rad_s, omega_max_rad_s : float
+    rotors : tuple of Rotor
+    aero : Aero or None
+    source : str
+        The file it was read from.
+    """
+
+    name: str
+    mass_kg: float
+    g_m_s2: float
+    rho_kg_m3: float
+    inertia_kg_m2: np.ndarray
+    diameter_m: float
+    thrust_coefficient: float
+    torque_coefficient: float
+    omega_min_rad_s: float
+    omega_max_rad_s: float
+    rotors: tuple[Rotor, ...]
+    aero: Aero | None
+    source: str = ""
+
+    @property
+    def n_rotors(self) -> int:
+        return len(self.rotors)
+
+    @property
+    def weight_n(self) -> float:
+        """m g [N]."""
+        return self.mass_kg * self.g_m_s2
+
+    @property
+    def tilts_rad(self) -> np.ndarray:
+        """The file's preliminary tilt of each rotor [rad], shape (n_rotors,)."""
+        return np.array([r.tilt_rad for r in self.rotors])
+
+    @property
+    def thrust_per_u(self) -> float:
+        """Thrust per unit ``u = ω^2``: ``C_T ρ D^4 / (4π^2)`` [N s^2]."""
+        return self.thrust_coefficient * self.rho_kg_m3 * self.diameter_m**4 / (4 * math.pi**2)
+
+    @property
+    def torque_per_u(self) -> float:
+        """Reaction torque per unit ``u = ω^2``: ``C_N ρ D^5 / (4π^2)`` [N m s^2]."""
+        return self.torque_coefficient * self.rho_kg_m3 * self.diameter_m**5 / (4 * math.pi**2)
+
+    @property
+    def u_min(self) -> np.ndarray:
+        """Lower input limits ``ω_min^2`` [rad^2/s^2], shape (n_rotors,)."""
+        return np.full(self.n_rotors, self.omega_min_rad_s**2)
+
+    @property
+    def u_max(self) -> np.ndarray:
+        """Upper input limits ``ω_max^2`` [rad^2/s^2], shape (n_rotors,)."""
+        return np.full(self.n_rotors, self.omega_max_rad_s**2)
+
+
+def inertia_tensor(xx: float, yy: float, zz: float, xy: float = 0.0, xz: float = 0.0, yz: float = 0.0) -> np.ndarray:
+    """Inertia tensor from moments and products of inertia (``Ixz = ∫ x z dm``)."""
+    return np.array([[xx, -xy, -xz], [-xy, yy, -yz], [-xz, -yz, zz]], dtype=float)
+
+
+# ----------------------------------------------------------------- reading
+class _Reader:
+    """Typed access to a TOML table, with errors that name the key."""
+
+    def __init__(self, table: object, where: str, source: str) -> None:
+        if not isinstance(table, dict):
+            raise DataFileError(f"plant file {source!r}: {where} must be a table; got {type(table).__name__}")
+        self.table = table
+        self.where = where
+        self.source = source
+        self.used: set[str] = set()
+
+    def _key(self, key: str) -> str:
+        return f"{self.where}.{key}" if self.where else key
+
+    def error(self, key: str, message: str) -> DataFileError:
+        return DataFileError(f"plant file {self.source!r}: {self._key(key)} {message}")
+
+    def get(self, key: str, default: object = ...) -> object:
+        self.used.add(key)
+        if key not in self.table:
+            if default is ...:
+                raise self.error(key, "is missing")
+            return default
+        return self.table[key]
+
+    def number(self, key: str, *, positive: bool = False, non_negative: bool = False, default: object = ...) -> float:
+        value = self.get(key, default)
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise self.error(key, f"must be a finite number; got {value!r}")
+        if positive and not value > 0:
+            raise self.error(key, f"must be positive; got {value!r}")
+        if non_negative and value < 0:
+            raise self.error(key, f"must not be negative; got {value!r}")
+        return float(value)
+
+    def vector(self, key: str, length: int = 3, *, unit: bool = False, default: object = ...) -> np.ndarray:
+        value = self.get(key, default)
+        if (
+            not isinstance(value, list)
+            or len(value) != length
+            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in value)
+        ):
+            raise self.error(key, f"must be a list of {length} finite numbers; got {value!r}")
+        arr = np.array(value, dtype=float)
+        if unit:
+            norm = float(np.linalg.norm(arr))
+            if norm == 0.0:
+                raise self.error(key, "must be a non-zero vector")
+            arr = arr / norm
+        return arr
+
+    def sub(self, key: str, *, required: bool = True) -> "_Reader | None":
+        value = self.get(key, None if not required else ...)
+        if value is None:
+            return None
+        return _Reader(value, self._key(key), self.source)
+
+    def finish(self) -> None:
+        unknown = sorted(set(self.table) - self.used)
+        if unknown:
+            raise self.error(unknown[0], f"is not a known key here (known: {', '.join(sorted(self.used))})")
+
+
+def _surface(r: _Reader | None, *, chord_from_span: bool) -> LiftingSurface | None:
+    if r is None:
+        return None
+    area = r.number("area_m2", positive=True)
+    span = r.number("span_m", positive=True)
+    chord = r.number("chord_m", positive=True, default=area / span if chord_from_span else ...)
+    out = LiftingSurface(area, span, chord, r.vector("position_m"))
+    r.finish()
+    return out
+
+
+def _body(r: _Reader | None) -> Body | None:
+    if r is None:
+        return None
+    out = Body(r.number("length_m", positive=True), r.number("diameter_m", positive=True), r.vector("position_m"))
+    r.finish()
+    return out
+
+
+def _aero(r: _Reader | None) -> Aero | None:
+    if r is None:
+        return None
+    ref = r.sub("reference")
+    area, span, chord = ref.number("area_m2", positive=True), ref.number("span_m", positive=True), ref.number("chord_m", positive=True)
+    ref.finish()
+    booms_raw = r.get("booms", [])
+    if not isinstance(booms_raw, list):
+        raise r.error("booms", f"must be an array of tables [[aero.booms]]; got {type(booms_raw).__name__}")
+    booms = tuple(_body(_Reader(b, f"aero.booms[{i}]", r.source)) for i, b in enumerate(booms_raw))
+    out = Aero(
+        area,
+        span,
+        chord,
+        _surface(r.sub("wing", required=False), chord_from_span=False),
+        _surface(r.sub("horizontal_tail", required=False), chord_from_span=True),
+        _surface(r.sub("vertical_tail", required=False), chord_from_span=True),
+        _body(r.sub("fuselage", required=False)),
+        booms,  # type: ignore[arg-type]
+    )
+    r.finish()
+    return out
+
+
+def builtin_plants() -> tuple[str, ...]:
+    """Names of the plant files shipped with alloc (``data/plants/*.toml``)."""
+    from ..io import data_folder
+
+    folder = data_folder() / "plants"
+    return tuple(sorted(p.stem for p in folder.glob("*.toml"))) if folder.is_dir() else ()
+
+
+def plant_path(name_or_path: str | os.PathLike[str]) -> Path:
+    """The file of a plant given by built-in name (``"evtol8"``) or by path."""
+    from ..io import data_folder
+
+    text = str(name_or_path)
+    if text.endswith(".toml") or os.sep in text:
+        return Path(text)
+    known = builtin_plants()
+    if text not in known:
+        raise DataFileError(f"unknown plant {text!r}; expected a .toml path or one of: {', '.join(known) or '(none found)'}")
+    return data_folder() / "plants" / f"{text}.toml"
+
+
+def load_plant(name_or_path: str | os.PathLike[str]) -> Plant:
+    """Load and validate a plant file.
+
+    Parameters
+    ----------
+    name_or_path : str or path-like
+        A built-in plant name (``"evtol8"``, ``"quad4"``) or a path to a TOML file.
+
+    Raises
+    ------
+    DataFileError
+        A missing file, malformed TOML, or a missing, mistyped or
+        out-of-range key (named in the message).
+    """
+    path = plant_path(name_or_path)
+    source = str(path)
+    try:
+        raw = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise DataFileError(f"plant file {source!r} does not exist") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise DataFileError(f"plant file {source!r} is not valid TOML: {exc}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise DataFileError(f"plant file {source!r} cannot be read: {exc.__class__.__name__}") from None
+    top = _Reader(raw, "", source)
+    name = top.get("name")
+    if not isinstance(name, str) or not name:
+        raise top.error("name", f"must be a non-empty string; got {name!r}")
+    top.get("description", "")
+
+    env = top.sub("environment")
+    g, rho = env.number("g_m_s2", positive=True), env.number("rho_kg_m3", positive=True)
+    env.finish()
+
+    mass = top.sub("mass")
+    mass_kg = mass.number("mass_kg", positive=True)
+    inertia_raw = mass.sub("inertia_kg_m2")
+    moments = {k: inertia_raw.number(k, positive=True) for k in ("xx", "yy", "zz")}
+    products = {k: inertia_raw.number(k, default=0.0) for k in ("xy", "xz", "yz")}
+    inertia_raw.finish()
+    mass.finish()
+    inertia = inertia_tensor(**moments, **products)
+    eig = np.linalg.eigvalsh(inertia)
+    if not eig[0] > 0:
+        raise mass.error("inertia_kg_m2", f"must be a positive-definite tensor; its smallest eigenvalue is {eig[0]:.6g}")
+
+    rt = top.sub("rotor_type")
+    diameter = rt.number("diameter_m", positive=True)
+    c_t = rt.number("thrust_coefficient", positive=True)
+    c_n = rt.number("torque_coefficient", non_negative=True)
+    w_min = rt.number("omega_min_rad_s", non_negative=True)
+    w_max = rt.number("omega_max_rad_s", positive=True)
+    rt.finish()
+    if w_min > w_max:
+        raise rt.error("omega_min_rad_s", f"must not exceed omega_max_rad_s; got {w_min} > {w_max}")
+
+    rotors_raw = top.get("rotors")
+    if not isinstance(rotors_raw, list) or not rotors_raw:
+        raise top.error("rotors", "must be a non-empty array of tables [[rotors]]")
+    rotors = []
+    for i, item in enumerate(rotors_raw):
+        r = _Reader(item, f"rotors[{i}]", source)
+        rname = r.get("name", f"R{i + 1}")
+        if not isinstance(rname, str):
+            raise r.error("name", f"must be a string; got {rname!r}")
+        spin = r.get("spin")
+        if spin not in (1, -1) or isinstance(spin, bool):
+            raise r.error("spin", f"must be +1 or -1; got {spin!r}")
+        rotors.append(
+            Rotor(
+                rname,
+                r.vector("position_m"),
+                r.vector("thrust_axis", unit=True, default=[0.0, 0.0, -1.0]),
+                r.vector("tilt_axis", unit=True, default=[1.0, 0.0, 0.0]),
+                math.radians(r.number("tilt_deg", default=0.0)),
+                int(spin),
+            )
+        )
+        r.finish()
+    names = [r.name for r in rotors]
+    if len(set(names)) != len(names):
+        raise top.error("rotors", f"names must be unique; got {names}")
+    aero = _aero(top.sub("aero", required=False))
+    top.finish()
+    return Plant(
+        name, mass_kg, g, rho, inertia, diameter, c_t, c_n, w_min, w_max, tuple(rotors), aero, source
+    )
