@@ -1,0 +1,159 @@
+"""Rotor forces and moments, the effectiveness matrix B(p) and the hover attainable moment set.
+
+Each rotor i with input ``u_i = ω_i^2`` [rad^2/s^2] produces the thrust
+``T_i = k_T u_i`` along its tilted thrust direction ``a_i`` and the reaction
+torque ``-spin_i k_N u_i a_i``, with ``k_T = C_T ρ D^4/(4π^2)`` and
+``k_N = C_N ρ D^5/(4π^2)``.  Its moment about the CG is
+``r_i × (T_i a_i) - spin_i k_N u_i a_i``.  Generalized forces (the channels):
+``n_z = -F_z/(m g)`` (load factor, positive up) and ``(p_dot, q_dot, r_dot) =
+I^-1 M`` [rad/s^2].
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from .._validate import as_vector
+from ..errors import InputError
+from ..geometry.ams import AttainableMomentSet
+from .plant import Plant
+
+__all__ = [
+    "CHANNELS",
+    "check_channels",
+    "thrust_directions",
+    "rotor_forces_moments",
+    "generalized_forces",
+    "effectiveness_matrix",
+    "hover_point",
+    "hover_ams",
+]
+
+#: Every generalized force alloc knows, in its canonical order.
+CHANNELS: tuple[str, ...] = ("n_z", "p_dot", "q_dot", "r_dot")
+
+
+def check_channels(channels: Sequence[str]) -> tuple[str, ...]:
+    """Validate a channel selection (a non-empty subset of :data:`CHANNELS`, no repeats)."""
+    if isinstance(channels, str):
+        channels = (channels,)
+    chosen = tuple(channels)
+    unknown = [c for c in chosen if c not in CHANNELS]
+    if unknown or not chosen or len(set(chosen)) != len(chosen):
+        raise InputError(
+            f"channels must be distinct names from {', '.join(CHANNELS)}; got {', '.join(map(str, chosen)) or '(none)'}"
+        )
+    return chosen
+
+
+def _tilts(plant: Plant, tilts: object) -> np.ndarray:
+    if tilts is None:
+        return plant.tilts_rad
+    return as_vector(tilts, "tilts", plant.n_rotors)
+
+
+def thrust_directions(plant: Plant, tilts: object = None) -> np.ndarray:
+    """Unit thrust direction of each rotor after its tilt (Rodrigues rotation about its tilt axis).
+
+    Parameters
+    ----------
+    plant : Plant
+    tilts : array_like, shape (n_rotors,), optional
+        Tilt angles [rad] (default: the plant file's preliminary design).
+
+    Returns
+    -------
+    ndarray, shape (n_rotors, 3)
+    """
+    t = _tilts(plant, tilts)
+    out = np.empty((plant.n_rotors, 3))
+    for i, (rotor, angle) in enumerate(zip(plant.rotors, t)):
+        k, v = rotor.tilt_axis, rotor.thrust_axis
+        out[i] = v * np.cos(angle) + np.cross(k, v) * np.sin(angle) + k * (k @ v) * (1 - np.cos(angle))
+    return out
+
+
+def rotor_forces_moments(plant: Plant, u: object, tilts: object = None) -> tuple[np.ndarray, np.ndarray]:
+    """Total propulsive force and moment about the CG for inputs ``u = ω^2``.
+
+    Parameters
+    ----------
+    plant : Plant
+    u : array_like, shape (n_rotors,)
+        ``ω_i^2`` [rad^2/s^2].
+    tilts : array_like, shape (n_rotors,), optional
+        Tilt angles [rad].
+
+    Returns
+    -------
+    force : ndarray, shape (3,)
+        Body axes [N].
+    moment : ndarray, shape (3,)
+        Body axes, about the CG [N m].
+    """
+    u = as_vector(u, "u", plant.n_rotors)
+    a = thrust_directions(plant, tilts)
+    thrust = plant.thrust_per_u * u[:, None] * a  # (n, 3)
+    positions = np.array([r.position_m for r in plant.rotors])
+    spins = np.array([r.spin for r in plant.rotors], dtype=float)
+    moment = np.cross(positions, thrust) - (spins * plant.torque_per_u * u)[:, None] * a
+    return thrust.sum(axis=0), moment.sum(axis=0)
+
+
+def generalized_forces(plant: Plant, force: np.ndarray, moment: np.ndarray, channels: Sequence[str] = CHANNELS) -> np.ndarray:
+    """Map a body force [N] and moment [N m] to the chosen channels (n_z = -F_z/(m g), I^-1 M)."""
+    chosen = check_channels(channels)
+    ang = np.linalg.solve(plant.inertia_kg_m2, moment)
+    values = {"n_z": -force[2] / plant.weight_n, "p_dot": ang[0], "q_dot": ang[1], "r_dot": ang[2]}
+    return np.array([values[c] for c in chosen])
+
+
+def effectiveness_matrix(plant: Plant, tilts: object = None, channels: Sequence[str] = CHANNELS) -> np.ndarray:
+    """The effectiveness matrix B: generalized forces per unit ``u_i = ω_i^2``.
+
+    Parameters
+    ----------
+    plant : Plant
+    tilts : array_like, shape (n_rotors,), optional
+        Tilt angles [rad] (default: the plant file's preliminary design).
+    channels : sequence of str
+        Rows, any subset of ``("n_z", "p_dot", "q_dot", "r_dot")`` in any order.
+
+    Returns
+    -------
+    ndarray, shape (len(channels), n_rotors)
+        ``n_z`` per rad^2/s^2 and rad/s^2 per rad^2/s^2.
+    """
+    chosen = check_channels(channels)
+    a = thrust_directions(plant, tilts)  # (n, 3)
+    positions = np.array([r.position_m for r in plant.rotors])
+    spins = np.array([r.spin for r in plant.rotors], dtype=float)
+    force = plant.thrust_per_u * a  # per unit u, (n, 3)
+    moment = np.cross(positions, force) - (spins * plant.torque_per_u)[:, None] * a
+    ang = np.linalg.solve(plant.inertia_kg_m2, moment.T)  # (3, n)
+    rows = {"n_z": -force[:, 2] / plant.weight_n, "p_dot": ang[0], "q_dot": ang[1], "r_dot": ang[2]}
+    return np.array([rows[c] for c in chosen])
+
+
+def hover_point(channels: Sequence[str] = CHANNELS) -> np.ndarray:
+    """The hover equilibrium in the chosen channels: n_z = 1, zero angular acceleration."""
+    return np.array([1.0 if c == "n_z" else 0.0 for c in check_channels(channels)])
+
+
+def hover_ams(plant: Plant, tilts: object = None, channels: Sequence[str] = CHANNELS) -> AttainableMomentSet:
+    """The attainable moment set of the rotors with its origin at hover.
+
+    Inputs are ``u_i = ω_i^2`` in ``[ω_min^2, ω_max^2]``; the origin is the
+    hover point (n_z = 1, zero angular acceleration), so rays and margins are
+    measured from hover.
+
+    Raises
+    ------
+    OriginOutsideError
+        If the rotors cannot hold hover (e.g. too little thrust).
+    """
+    chosen = check_channels(channels)
+    B = effectiveness_matrix(plant, tilts, chosen)
+    return AttainableMomentSet(B, plant.u_min, plant.u_max, origin=hover_point(chosen))
