@@ -21,7 +21,8 @@ from .errors import AllocError
 
 __all__ = ["main"]
 
-DEFAULT_SET = "rotor8"
+DEFAULT_PLANT = "evtol8"
+DEFAULT_CHANNELS = ("n_z", "p_dot", "r_dot")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -44,11 +45,18 @@ def _build_parser() -> argparse.ArgumentParser:
         "(uniform on the unit sphere), with accuracy, timing, figures and a JSON report.",
     )
     src = v.add_mutually_exclusive_group()
-    src.add_argument("--set", type=Path, metavar="FILE", help="JSON set file {B, u_min, u_max, origin}")
+    src.add_argument("--set", metavar="FILE", help="JSON set file {B, u_min, u_max, origin}, or a built-in set name (alloc sets)")
     src.add_argument(
         "--plant",
         metavar="NAME",
-        help=f"a built-in set by name (default {DEFAULT_SET!r}: eight tilted eVTOL hover rotors, n_z/p_dot/r_dot, origin at hover)",
+        help=f"plant file or built-in plant (default {DEFAULT_PLANT!r}): its rotors' AMS at the file's tilt, origin at hover",
+    )
+    v.add_argument(
+        "--channels",
+        nargs="+",
+        default=list(DEFAULT_CHANNELS),
+        metavar="C",
+        help="channels of the plant's AMS (default: n_z p_dot r_dot; any of n_z p_dot q_dot r_dot)",
     )
     v.add_argument("--directions", type=int, default=10_000, metavar="N", help="number of random directions (default 10000)")
     v.add_argument("--directions-file", type=Path, metavar="FILE", help="take the directions from a .json/.csv/.npy file instead")
@@ -138,15 +146,14 @@ def _progress_bar(total: int, quiet: bool):
 # ---------------------------------------------------------------- commands
 def _cmd_verify(args: argparse.Namespace) -> int:
     from . import lp
-    from .io import AtomicWriter, builtin_set_path, load_rows, load_set, set_to_dict
+    from .io import AtomicWriter, load_rows, set_to_dict
     from .verify import verify
 
     if args.directions < 1:
         raise AllocError(f"--directions must be a positive number of directions; got {args.directions}")
     if args.single_calls < 1:
         raise AllocError(f"--single-calls must be positive; got {args.single_calls}")
-    set_path = args.set if args.set is not None else builtin_set_path(args.plant or DEFAULT_SET)
-    ams = load_set(set_path)
+    ams, source = _set_from_args(args)
     directions = None
     if args.directions_file is not None:
         directions = load_rows(args.directions_file, what="directions", key="directions")
@@ -176,7 +183,7 @@ def _cmd_verify(args: argparse.Namespace) -> int:
         "n_directions": report.n_directions,
         "seed": report.seed,
         "reference": report.reference,
-        "set": set_to_dict(ams) | {"file": str(set_path), "k": ams.k, "m": ams.m, "n_facets": ams.n_facets},
+        "set": set_to_dict(ams) | {"source": source, "k": ams.k, "m": ams.m, "n_facets": ams.n_facets},
         "methods": {name: rep.summary() for name, rep in report.methods.items()},
         "disagreements": report.disagreements(),
         "notes": {
@@ -197,7 +204,7 @@ def _cmd_verify(args: argparse.Namespace) -> int:
         if not args.no_figures:
             from . import plots
 
-            label = f"{set_path.name}: k = {ams.k}, m = {ams.m}, {report.n_directions:,} directions"
+            label = f"{source}: k = {ams.k}, m = {ams.m}, {report.n_directions:,} directions"
             others = {name: rep.scale for name, rep in report.methods.items() if name != report.reference}
             ref = report.methods[report.reference]
             if others:
@@ -241,15 +248,26 @@ def _cmd_verify(args: argparse.Namespace) -> int:
                 ]
             )
         header = ["method", "max rel err", "over tol", "time/direction", "median call", "speed-up vs scipy"]
-        print(f"{label_of(set_path, ams, report.n_directions)}; reference {report.reference}")
+        print(f"{source} (k = {ams.k}, m = {ams.m}, {ams.n_facets} facets), {report.n_directions:,} directions; reference {report.reference}")
         print(_table_text(rows, header))
         print(f"wrote {', '.join(str(p) for p in written)}")
     bad = report.disagreements()
     return 1 if bad else 0
 
 
-def label_of(set_path: Path, ams, n: int) -> str:
-    return f"set {set_path.name} (k = {ams.k}, m = {ams.m}, {ams.n_facets} facets), {n:,} directions"
+def _set_from_args(args: argparse.Namespace):
+    """The set of ``alloc verify`` and a one-line description of where it came from."""
+    from .io import builtin_set_path, builtin_sets, load_set
+
+    if args.set is not None:
+        path = builtin_set_path(args.set) if args.set in builtin_sets() else Path(args.set)
+        return load_set(path), f"set {path.name}"
+    from .aircraft import hover_ams, load_plant
+    from .aircraft.rotors import check_channels
+
+    plant = load_plant(args.plant or DEFAULT_PLANT)
+    channels = check_channels(args.channels)
+    return hover_ams(plant, None, channels), f"plant {plant.name} [{', '.join(channels)}; origin at hover]"
 
 
 def _rows_output(path: Path | None, columns: dict[str, np.ndarray], default: str) -> None:

@@ -30,8 +30,8 @@ def set_file(tmp_path: Path) -> Path:
     return path
 
 
-def test_builtin_rotor_set_is_the_hover_set():
-    """The default set: 8 rotors, k = 3, origin at hover (n_z = 1), mirror-symmetric roll columns."""
+def test_builtin_rotor_set_is_the_plant_hover_set():
+    """rotor8: 8 rotors, k = 3, origin at hover (n_z = 1), the plant's AMS with u scaled to [0, 1]."""
     assert "rotor8" in builtin_sets()
     ams = load_set(builtin_set_path("rotor8"))
     assert (ams.k, ams.m) == (3, 8)
@@ -39,6 +39,10 @@ def test_builtin_rotor_set_is_the_hover_set():
     assert_allclose(ams.B[1, :4], -ams.B[1, 4:], rtol=1e-12)  # left and right booms roll opposite ways
     assert_allclose(ams.B[0], ams.B[0, 0])  # equal tilt magnitude: equal n_z per rotor
     assert ams.contains(ams.origin)[0]
+    from alloc.aircraft import effectiveness_matrix, load_plant
+
+    plant = load_plant("evtol8")
+    assert_allclose(ams.B, effectiveness_matrix(plant, None, ("n_z", "p_dot", "r_dot")) * plant.omega_max_rad_s**2, rtol=1e-10)
 
 
 def test_verify_reports_exact_agreement_and_consistent_numbers():
@@ -90,6 +94,8 @@ def test_cli_verify_writes_report_and_figures(tmp_path, capsys):
     data = json.loads((out / "verify.json").read_text())
     assert data["n_directions"] == 200 and data["reference"] == "lp:highs" and data["seed"] == 0
     assert set(data["set"]) >= {"B", "u_min", "u_max", "origin"}
+    assert data["set"]["source"] == "plant evtol8 [n_z, p_dot, r_dot; origin at hover]"
+    assert_allclose(data["set"]["origin"], [1.0, 0.0, 0.0])
     for name in ("lp:highs", "hrep", "triangles", "qhull", "scipy"):
         m = data["methods"][name]
         assert set(m) >= {"max_rel_err", "median_rel_err", "p99_rel_err", "n_over_tol", "total_s", "per_direction_s", "speedup_vs_scipy"}
@@ -120,7 +126,8 @@ def test_cli_failed_run_leaves_a_good_report_untouched(tmp_path, capsys):
     "argv,pattern",
     [
         (["verify", "--set", "/nonexistent/set.json"], r"set file '/nonexistent/set.json' does not exist"),
-        (["verify", "--plant", "nope"], r"unknown built-in set 'nope'; expected one of: rotor8"),
+        (["verify", "--plant", "nope"], r"unknown plant 'nope'; expected a .toml path or one of: evtol8, quad4"),
+        (["verify", "--channels", "n_z", "yaw"], r"channels must be distinct names from n_z, p_dot, q_dot, r_dot"),
         (["verify", "--directions", "0"], r"--directions must be a positive number"),
         (["verify", "--methods", "simplex"], r"invalid choice: 'simplex'"),
         (["scale", "--set", "SET", "--directions", "/nonexistent.csv"], r"directions file '/nonexistent.csv' does not exist"),

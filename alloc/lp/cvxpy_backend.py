@@ -1,8 +1,10 @@
 """The ``"cvxpy:HIGHS"`` and ``"cvxpy:CLARABEL"`` backends: one DPP cvxpy problem per set.
 
-The direction is a ``cvxpy.Parameter(k)``; the problem::
+The direction is a ``cvxpy.Parameter(k)``; the problem, in scaled variables
+``u = mid + half * s`` (``mid``, ``half`` the centre and half-width of the
+limits) and with the direction divided by its largest component::
 
-    maximise lam  s.t.  B u - lam * d == origin,  u_min <= u <= u_max,  lam >= 0
+    maximise lam  s.t.  (B diag(half)) s - lam * d == origin - B mid,  -1 <= s <= 1,  lam >= 0
 
 is built once in the constructor (it is DPP: ``problem.is_dpp()`` is True), so
 cvxpy compiles it on the first solve and afterwards only re-applies the
@@ -86,13 +88,18 @@ class CvxpyRaySolver:
         self.warm_start = bool(warm_start)
         p = RayProblem(ams)
         self._problem = p
-        self._u = cp.Variable(p.m, name="u")
+        # Scaled variables: u = mid + half * s with s in [-1, 1], and the direction divided
+        # by its largest component, so the LP is well scaled whatever the units of u
+        # (rotor inputs omega^2 reach 1e5..1e6).
+        self._mid = (p.u_min + p.u_max) / 2.0
+        self._half = (p.u_max - p.u_min) / 2.0
+        self._s = cp.Variable(p.m, name="s")
         self._lam = cp.Variable(nonneg=True, name="lam")
         self._d = cp.Parameter(p.k, name="d")
         constraints = [
-            p.B @ self._u - self._lam * self._d == p.origin,
-            self._u >= p.u_min,
-            self._u <= p.u_max,
+            (p.B * self._half) @ self._s - self._lam * self._d == p.origin - p.B @ self._mid,
+            self._s >= -1.0,
+            self._s <= 1.0,
         ]
         self._prob = cp.Problem(cp.Maximize(self._lam), constraints)
         if not self._prob.is_dpp():  # pragma: no cover - a guard on cvxpy's behaviour
@@ -115,16 +122,17 @@ class CvxpyRaySolver:
         cp = self._cp
         p = self._problem
         d = as_direction(p, direction)
-        self._d.value = d
+        size = float(np.abs(d).max())
+        self._d.value = d / size
         try:
             self._prob.solve(solver=self.solver, warm_start=self.warm_start, **self._options)
         except cp.error.SolverError as exc:
             return failed_solution(p, "failed", f"cvxpy {self.solver}: {exc}")
         status = self._prob.status
         if status == cp.OPTIMAL:
-            u = self._u.value
-            lam = self._lam.value
-            return check_solution(p, d, u, None if lam is None else float(lam), "optimal", status)
+            s_value, lam = self._s.value, self._lam.value
+            u = None if s_value is None else self._mid + self._half * s_value
+            return check_solution(p, d, u, None if lam is None else float(lam) / size, "optimal", status)
         if status == cp.INFEASIBLE:
             return failed_solution(p, "infeasible", status)
         if status == cp.UNBOUNDED:
