@@ -195,6 +195,9 @@ class AtomicWriter:
         """A temporary path to write ``name`` to; it becomes ``folder/name`` at :meth:`commit`."""
         fd, tmp = tempfile.mkstemp(prefix=f".{name}.", suffix=".tmp", dir=self.folder)
         os.close(fd)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; results are ordinary files
         tmp_path = Path(tmp)
         self._staged.append((tmp_path, self.folder / name))
         return tmp_path

@@ -17,6 +17,8 @@ from math import comb
 
 import numpy as np
 
+from ..errors import InputError
+
 __all__ = [
     "ZonotopeFacets",
     "zonotope_facets",
@@ -30,10 +32,13 @@ __all__ = [
 
 #: Relative size below which a generalized cross product counts as zero.
 NORMAL_TOL = 1e-12
+#: A set thinner than this fraction of its size in some direction is flat (rank-deficient).
+RANK_TOL = 1e-10
 #: Relative size of ``|n . g_j| / |g_j|`` below which generator j lies in a facet.
 IN_FACET_TOL = 1e-12
-#: Normals closer than this (after rounding) are the same facet.
-DEDUP_DECIMALS = 10
+#: Facets whose normal and offset (relative to the set's size) agree to this many
+#: decimals are one facet.
+DEDUP_DECIMALS = 12
 #: Elements of one direction-by-facet block in the vectorised ray solver (sized for cache).
 CHUNK_ELEMENTS = 65_536
 
@@ -125,18 +130,25 @@ def zonotope_facets(G: np.ndarray, c: np.ndarray) -> ZonotopeFacets:
     size = np.linalg.norm(cross, axis=1)
     keep = size > NORMAL_TOL * np.prod(lengths[subsets], axis=1)
     if not np.any(keep):
-        raise ValueError("generators do not span the space")  # callers pass full-rank G
+        raise InputError(
+            f"the {m} generators span R^{r} only to rounding (no {r - 1} of them give a facet normal); "
+            "the set is numerically flat"
+        )
     normals = cross[keep] / size[keep, None]
     members = np.zeros((normals.shape[0], m), dtype=bool)
     members[np.arange(normals.shape[0])[:, None], subsets[keep]] = True
     normals = np.concatenate([normals, -normals])
     members = np.concatenate([members, members])
-    key = np.round(normals, DEDUP_DECIMALS) + 0.0  # + 0.0 folds -0.0 into 0.0
-    _, first = np.unique(key, axis=0, return_index=True)
-    first = np.sort(first)
-    normals, members = normals[first], members[first]
     proj = normals @ G  # (F, m)
     offsets = normals @ c + np.sum(np.abs(proj), axis=1)  # exact support value of each normal
+    # Merge only facets that are the same plane (normal and offset) up to rounding:
+    # coplanar generators give such copies.  Nearly parallel generators give planes
+    # whose normals agree to 1e-10 but whose offsets differ; both must stay.
+    size = max(float(np.sum(lengths)), float(np.max(np.abs(c))) if c.size else 0.0, np.finfo(float).tiny)
+    key = np.round(np.column_stack([normals, offsets / size]), DEDUP_DECIMALS) + 0.0  # + 0.0 folds -0.0
+    _, first = np.unique(key, axis=0, return_index=True)
+    first = np.sort(first)
+    normals, members, proj, offsets = normals[first], members[first], proj[first], offsets[first]
     # The generators that produced a normal span its facet by construction; the
     # tolerance only finds the others that lie in the same plane (coplanar columns).
     in_facet = members | (np.abs(proj) <= IN_FACET_TOL * np.maximum(lengths, np.finfo(float).tiny))
@@ -183,7 +195,7 @@ def _reduce(G: np.ndarray) -> np.ndarray:
     u, s, _ = np.linalg.svd(G, full_matrices=False)
     if s.size == 0 or s[0] == 0.0:
         return np.zeros((G.shape[0], 0))
-    rank = int(np.sum(s > NORMAL_TOL * s[0] * max(G.shape)))
+    rank = int(np.sum(s > RANK_TOL * s[0]))
     return u[:, :rank]
 
 
@@ -346,7 +358,33 @@ def allocate_on_facets(
             s[np.ix_(rows, free)] = np.linalg.solve(sub, local.T).T
         else:
             s[np.ix_(rows, free)] = allocate_in_zonotope(sub, np.zeros(r - 1), local)
-    return np.clip(s, -1.0, 1.0)
+    return _polish(G, c, np.clip(s, -1.0, 1.0), points)
+
+
+#: Residual ``|c + G s - x|`` (relative to the set's size) above which an allocation is polished.
+POLISH_TOL = 1e-12
+
+
+def _polish(G: np.ndarray, c: np.ndarray, s: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Re-solve, by bounded least squares, the rows whose facet solve missed its point.
+
+    Near a vertex where facets thinner than rounding meet (generators ~1e-9 of
+    the others), the arg-max can pick a neighbour of the true facet, and the
+    clipped facet solve then misses the point by about that thickness.  Those
+    rows are solved as ``min |G s - (x - c)|`` with ``-1 <= s <= 1`` (BVLS), which
+    reaches the point exactly when it lies in the zonotope.
+    """
+    size = float(np.sum(np.linalg.norm(G, axis=0))) + float(np.max(np.abs(c)))
+    miss = np.flatnonzero(np.max(np.abs(c + s @ G.T - points), axis=1) > POLISH_TOL * size)
+    if miss.size == 0:
+        return s
+    from scipy.optimize import lsq_linear
+
+    for i in miss:
+        sol = lsq_linear(G, points[i] - c, bounds=(-1.0, 1.0), method="bvls", tol=1e-15)
+        if np.max(np.abs(c + G @ sol.x - points[i])) < np.max(np.abs(c + G @ s[i] - points[i])):
+            s[i] = np.clip(sol.x, -1.0, 1.0)
+    return s
 
 
 def allocate_in_zonotope(G: np.ndarray, c: np.ndarray, points: np.ndarray) -> np.ndarray:
