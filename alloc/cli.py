@@ -80,7 +80,35 @@ def _build_parser() -> argparse.ArgumentParser:
     a.add_argument("--method", default="geometric", metavar="M", help="'geometric' (default) or an LP method")
     a.add_argument("--out", type=Path, metavar="FILE", help="write .json or .csv (by its ending); default: JSON to stdout")
 
-    sub.add_parser("sets", help="list the built-in sets")
+    sub.add_parser("sets", help="list the built-in sets and plants")
+
+    aero = sub.add_parser("aero", help="aerodynamic tables of a plant", description="Aerodynamic coefficient tables.")
+    aero_sub = aero.add_subparsers(dest="aero_command", required=True, parser_class=_Parser)
+    build = aero_sub.add_parser(
+        "build",
+        help="build the full-envelope coefficient table of a plant from its component model",
+        description="Evaluate the component build-up model on the (alpha, beta) grid and write <plant>.csv and <plant>.json.",
+    )
+    build.add_argument("--plant", default=DEFAULT_PLANT, metavar="NAME", help=f"plant file or built-in plant (default {DEFAULT_PLANT})")
+    build.add_argument("--step-deg", type=float, metavar="DEG", help="grid step in alpha and beta (default 2.5)")
+    build.add_argument("--out", type=Path, default=Path("data/aero"), metavar="DIR", help="output folder (default data/aero)")
+
+    t = sub.add_parser(
+        "trim",
+        help="trim a plant over the boundary of its airspeed envelope (paper eq. 10)",
+        description="Pitch, roll and total thrust at each boundary point of the airspeed envelope in the control frame.",
+    )
+    t.add_argument("--plant", default=DEFAULT_PLANT, metavar="NAME", help=f"plant file or built-in plant (default {DEFAULT_PLANT})")
+    t.add_argument("--envelope", choices=("cuboid", "ellipsoid"), default="cuboid", help="envelope shape (default cuboid)")
+    t.add_argument("--limits", nargs=3, type=float, default=[8.0, 8.0, 3.0], metavar=("U", "V", "W"), help="|u|, |v|, |w| limits or semi-axes [m/s] (default 8 8 3)")
+    t.add_argument("--counts", nargs=3, type=int, default=[5, 5, 5], metavar=("NU", "NV", "NW"), help="grid points per axis (default 5 5 5: 98 points)")
+    t.add_argument("--out", type=Path, metavar="FILE", help="write .json or .csv (by its ending); default: CSV to stdout")
+
+    am = sub.add_parser("ams", help="attainable moment set of a plant's rotors at hover", description="B, facets and the extent of the hover AMS along each channel.")
+    am.add_argument("--plant", default=DEFAULT_PLANT, metavar="NAME", help=f"plant file or built-in plant (default {DEFAULT_PLANT})")
+    am.add_argument("--tilt-deg", type=float, metavar="PHI", help="tilt magnitude applied with the file's sign pattern (default: the file's tilts)")
+    am.add_argument("--channels", nargs="+", default=["n_z", "p_dot", "q_dot", "r_dot"], metavar="C", help="channels (default all four)")
+    am.add_argument("--out", type=Path, metavar="FILE", help="also write the set as a JSON set file (for alloc verify --set)")
     return parser
 
 
@@ -326,18 +354,110 @@ def _cmd_allocate(args: argparse.Namespace) -> int:
 
 
 def _cmd_sets(args: argparse.Namespace) -> int:
+    from .aircraft.plant import builtin_plants, plant_path
     from .io import builtin_set_path, builtin_sets
 
     for name in builtin_sets():
         data = json.loads(builtin_set_path(name).read_text(encoding="utf-8"))
         print(f"{name}: {data.get('description', '')}")
+    import tomllib
+
+    for name in builtin_plants():
+        data = tomllib.loads(plant_path(name).read_text(encoding="utf-8"))
+        print(f"plant {name}: {data.get('description', '')}")
+    return 0
+
+
+def _cmd_aero(args: argparse.Namespace) -> int:
+    from .aircraft import load_plant
+    from .aircraft.aero import BuildUpModel
+    from .aircraft.tables import DEFAULT_STEP_DEG, build_table, write_table
+
+    plant = load_plant(args.plant)
+    step = DEFAULT_STEP_DEG if args.step_deg is None else args.step_deg
+    command = f"alloc aero build --plant {args.plant}" + ("" if args.step_deg is None else f" --step-deg {args.step_deg:g}")
+    table = build_table(plant, step_deg=step)
+    try:
+        args.out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise AllocError(f"output folder {str(args.out)!r} cannot be created: {exc.strerror or exc}") from None
+    csv_path, json_path = args.out / f"{plant.name}.csv", args.out / f"{plant.name}.json"
+    write_table(table, csv_path, json_path, model_parameters=BuildUpModel(plant).parameters, command=command)
+    print(f"wrote {csv_path} ({table.values.shape[0]} x {table.values.shape[1]} grid, step {step:g} deg) and {json_path}")
+    return 0
+
+
+def _cmd_trim(args: argparse.Namespace) -> int:
+    from .aircraft import cuboid_boundary_points, ellipsoid_boundary_points, load_plant, trim
+
+    plant = load_plant(args.plant)
+    lim = np.array(args.limits)
+    if np.any(lim <= 0):
+        raise AllocError(f"--limits must be positive; got {args.limits}")
+    if args.envelope == "cuboid":
+        v = cuboid_boundary_points(-lim, lim, args.counts)
+    else:
+        v = ellipsoid_boundary_points(lim, args.counts)
+    r = trim(plant, v)
+    columns = {
+        "u_C": v[:, 0],
+        "v_C": v[:, 1],
+        "w_C": v[:, 2],
+        "theta_deg": np.degrees(r.theta),
+        "phi_deg": np.degrees(r.phi),
+        "thrust_N": r.thrust,
+        "n_z": r.thrust / plant.weight_n,
+        "alpha_deg": np.degrees(r.alpha),
+        "beta_deg": np.degrees(r.beta),
+        "residual_N": r.residual,
+        "status": r.status,
+    }
+    _rows_output(args.out, columns, "csv")
+    bad = int(np.count_nonzero(~r.converged))
+    if bad:
+        print(f"alloc: {bad} of {v.shape[0]} points did not trim (see the status column)", file=sys.stderr)
+    return 1 if bad else 0
+
+
+def _cmd_ams(args: argparse.Namespace) -> int:
+    from .aircraft import effectiveness_matrix, hover_ams, load_plant
+    from .aircraft.rotors import check_channels
+    from .io import set_to_dict
+    from .rays import boundary_scale
+
+    plant = load_plant(args.plant)
+    channels = check_channels(args.channels)
+    tilts = None
+    if args.tilt_deg is not None:
+        tilts = np.sign(plant.tilts_rad) * np.radians(args.tilt_deg)
+    ams = hover_ams(plant, tilts, channels)
+    B = effectiveness_matrix(plant, tilts, channels)
+    eye = np.eye(len(channels))
+    up, down = boundary_scale(ams, eye), boundary_scale(ams, -eye)
+    tilt_text = "file's tilts" if tilts is None else f"tilt {args.tilt_deg:g} deg with the file's sign pattern"
+    print(f"plant {plant.name}, {tilt_text}: {ams.n_facets} facets, volume {ams.volume:.6g}")
+    print("B per unit omega_max^2 (rows: " + ", ".join(channels) + "):")
+    print(np.array2string(B * plant.omega_max_rad_s**2, precision=5, suppress_small=True, max_line_width=160))
+    rows = [[c, f"{-down[i]:+.6g}", f"{up[i]:+.6g}"] for i, c in enumerate(channels)]
+    print("extent from hover along each channel (n_z as deviation from 1; rad/s^2):")
+    print(_table_text(rows, ["channel", "min", "max"]))
+    if args.out is not None:
+        _write_file(args.out, _dumps(set_to_dict(ams) | {"channels": list(channels), "plant": plant.name}))
     return 0
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the ``alloc`` command; returns the exit status (0 ok, 1 disagreement found, 2 bad input)."""
     args = _build_parser().parse_args(argv)
-    commands = {"verify": _cmd_verify, "scale": _cmd_scale, "allocate": _cmd_allocate, "sets": _cmd_sets}
+    commands = {
+        "verify": _cmd_verify,
+        "scale": _cmd_scale,
+        "allocate": _cmd_allocate,
+        "sets": _cmd_sets,
+        "aero": _cmd_aero,
+        "trim": _cmd_trim,
+        "ams": _cmd_ams,
+    }
     try:
         return commands[args.command](args)
     except AllocError as exc:

@@ -234,3 +234,36 @@ def test_trim_input_errors():
         trim(EVTOL, [1.0, 2.0])
     with pytest.raises(InputError, match=r"v_control must be finite"):
         trim(EVTOL, [np.nan, 0.0, 0.0], aero=NoAero())
+
+
+# ------------------------------------------------ trim with the evtol8 tables
+def test_trim_over_the_whole_envelope_with_the_committed_table():
+    """All 98 boundary points of the paper's envelope trim with residual < 1e-8 N; mirrored v gives mirrored roll."""
+    v = cuboid_boundary_points([-8, -8, -3], [8, 8, 3], (5, 5, 5))
+    r = trim(EVTOL, v)
+    assert np.all(r.converged), r.status[~r.converged]
+    assert np.max(r.residual) < 1e-8
+    mirror = np.array([np.flatnonzero(np.all(np.isclose(v, p * [1, -1, 1]), axis=1))[0] for p in v])
+    assert_allclose(r.phi[mirror], -r.phi, atol=1e-9)
+    assert_allclose(r.theta[mirror], r.theta, atol=1e-9)
+    assert_allclose(r.thrust[mirror], r.thrust, rtol=1e-9)
+    forward = np.flatnonzero(np.all(v == [8, 0, 0], axis=1))[0]
+    assert r.theta[forward] < 0  # nose down into the airflow
+    assert np.all(r.thrust > 0.5 * EVTOL.weight_n)
+
+
+def test_trim_and_attitude_sweep_are_fast():
+    """98 trims plus 9,800 attitude-perturbed aerodynamic evaluations in under 1 s."""
+    from alloc.aircraft.trim import default_aero_model
+
+    model = default_aero_model(EVTOL)
+    v = cuboid_boundary_points([-8, -8, -3], [8, 8, 3], (5, 5, 5))
+    t0 = time.perf_counter()
+    r = trim(EVTOL, v, aero=model)
+    phi = r.phi[:, None] + np.radians(np.linspace(-20, 20, 10))[None, :, None].repeat(10, axis=2).reshape(1, 100)
+    theta = r.theta[:, None] + np.radians(np.linspace(-20, 20, 10))[None, None, :].repeat(10, axis=1).reshape(1, 100)
+    v_b = np.einsum("nij,nj->ni", body_from_control(phi.ravel(), theta.ravel()), np.repeat(v, 100, axis=0))
+    force, moment = aero_forces_moments(EVTOL, model, v_b)
+    elapsed = time.perf_counter() - t0
+    assert force.shape == (9800, 3) and np.all(np.isfinite(moment))
+    assert elapsed < 1.0, f"{elapsed:.3f} s"

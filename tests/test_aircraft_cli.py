@@ -1,0 +1,56 @@
+"""The aircraft commands: alloc aero build, alloc trim, alloc ams."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from pathlib import Path
+
+import numpy as np
+from numpy.testing import assert_allclose
+
+from alloc import AttainableMomentSet, boundary_scale
+from alloc.aircraft import hover_ams, load_plant
+from alloc.cli import main
+from alloc.io import load_set
+
+DATA = Path(__file__).resolve().parent.parent / "data" / "aero"
+
+
+def test_aero_build_regenerates_the_committed_tables_bit_for_bit(tmp_path, capsys):
+    assert main(["aero", "build", "--plant", "evtol8", "--out", str(tmp_path)]) == 0
+    for name in ("evtol8.csv", "evtol8.json"):
+        assert (tmp_path / name).read_bytes() == (DATA / name).read_bytes(), name
+    assert "145 x 73 grid" in capsys.readouterr().out
+
+
+def test_trim_command_prints_every_point_with_its_status(capsys):
+    assert main(["trim"]) == 0
+    rows = list(csv.DictReader(io.StringIO(capsys.readouterr().out)))
+    assert len(rows) == 98
+    assert {r["status"] for r in rows} == {"converged"}
+    assert max(float(r["residual_N"]) for r in rows) < 1e-8
+    hover_like = [r for r in rows if (float(r["u_C"]), float(r["v_C"])) == (0.0, 0.0)]
+    assert all(abs(float(r["phi_deg"])) < 1e-9 for r in hover_like)
+
+
+def test_ams_command_extents_match_boundary_scale(tmp_path, capsys):
+    out = tmp_path / "ams.json"
+    assert main(["ams", "--tilt-deg", "20", "--channels", "n_z", "p_dot", "r_dot", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    ams = load_set(out)
+    plant = load_plant("evtol8")
+    expected = hover_ams(plant, np.sign(plant.tilts_rad) * np.radians(20), ("n_z", "p_dot", "r_dot"))
+    assert_allclose(ams.B, expected.B, rtol=1e-15)
+    r_max = boundary_scale(expected, [0.0, 0.0, 1.0])[0]
+    assert f"{r_max:+.6g}" in text
+    assert isinstance(ams, AttainableMomentSet) and json.loads(out.read_text())["plant"] == "evtol8"
+
+
+def test_aircraft_commands_reject_bad_input(capsys):
+    assert main(["trim", "--plant", "nope"]) == 2
+    assert main(["trim", "--limits", "8", "-1", "3"]) == 2
+    assert main(["ams", "--channels", "n_z", "yaw"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 3 and all(line.startswith("alloc: error: ") for line in err)
