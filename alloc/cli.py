@@ -104,6 +104,24 @@ def _build_parser() -> argparse.ArgumentParser:
     t.add_argument("--counts", nargs=3, type=int, default=[5, 5, 5], metavar=("NU", "NV", "NW"), help="grid points per axis (default 5 5 5: 98 points)")
     t.add_argument("--out", type=Path, metavar="FILE", help="write .json or .csv (by its ending); default: CSV to stdout")
 
+    r = sub.add_parser(
+        "rms",
+        help="required moment set of a plant against its hover AMS: margins and resolution studies",
+        description="Required moment set (trim, attitude deviations, disturbance hull, maneuver cuboid) against the "
+        "rotors' AMS from hover along query directions: margins m = (a_AMS - a_RMS)/a_AMS.",
+    )
+    r.add_argument("--plant", default=DEFAULT_PLANT, metavar="NAME", help=f"plant file or built-in plant (default {DEFAULT_PLANT})")
+    r.add_argument("--requirements", type=Path, metavar="FILE", help="requirements TOML (default: the paper's, data/requirements/paper.toml)")
+    r.add_argument("--channels", nargs="+", metavar="C", help="channels (default: the requirements', all four)")
+    r.add_argument("--n-beta", nargs="+", type=int, metavar="N", help="direction angle counts, k-1 numbers (default 12 12 24 in 4-D, 12 24 in 3-D)")
+    r.add_argument("--n-attitude", nargs=2, type=int, metavar=("N_PHI", "N_THETA"), help="attitude grid (default 10 10)")
+    r.add_argument("--directions", choices=("grid", "uniform"), help="n-spherical grid (paper) or uniform on the scaled sphere")
+    r.add_argument("--n-uniform", type=int, metavar="N", help="number of uniform directions (default 3456)")
+    r.add_argument("--study", choices=("directions", "attitude"), help="run the paper's resolution study instead of one analysis")
+    r.add_argument("--out", type=Path, default=Path("rms-out"), metavar="DIR", help="output folder (default rms-out)")
+    r.add_argument("--no-figures", action="store_true", help="skip the PNG figure")
+    r.add_argument("--quiet", action="store_true", help="no progress bar and no table")
+
     am = sub.add_parser("ams", help="attainable moment set of a plant's rotors at hover", description="B, facets and the extent of the hover AMS along each channel.")
     am.add_argument("--plant", default=DEFAULT_PLANT, metavar="NAME", help=f"plant file or built-in plant (default {DEFAULT_PLANT})")
     am.add_argument("--tilt-deg", type=float, metavar="PHI", help="tilt magnitude applied with the file's sign pattern (default: the file's tilts)")
@@ -419,6 +437,148 @@ def _cmd_trim(args: argparse.Namespace) -> int:
     return 1 if bad else 0
 
 
+def _requirements_from_args(args: argparse.Namespace):
+    from .requirements import Requirements, load_requirements
+
+    req = Requirements() if args.requirements is None else load_requirements(args.requirements)
+    changes: dict[str, object] = {}
+    if args.channels is not None:
+        changes["channels"] = tuple(args.channels)
+        if args.n_beta is None and req.n_beta is not None and len(req.n_beta) != len(args.channels) - 1:
+            changes["n_beta"] = None  # the file's counts are for another dimension: take the default
+    if args.n_beta is not None:
+        changes["n_beta"] = tuple(args.n_beta)
+    if args.n_attitude is not None:
+        changes["n_phi"], changes["n_theta"] = args.n_attitude
+    if args.directions is not None:
+        changes["directions"] = args.directions
+    if args.n_uniform is not None:
+        changes["n_uniform"] = args.n_uniform
+    return req.with_(**changes) if changes else req
+
+
+def _metrics_row(label: str, res) -> list[str]:
+    return [label, f"{res.n_directions:,}", f"{res.mean_margin:.3f}", f"{res.min_margin:.3f}", f"{res.failure_percent:.2f} %"]
+
+
+def _cmd_rms(args: argparse.Namespace) -> int:
+    from . import rms
+    from .aircraft import load_plant
+    from .io import AtomicWriter
+
+    plant = load_plant(args.plant)
+    req = _requirements_from_args(args)
+    writer = AtomicWriter(args.out)
+    header = ["resolution", "directions", "mean(m)", "min(m)", "failure"]
+    try:
+        if args.study is not None:
+            counts = (
+                [(6, 6, 12), (12, 12, 24), (24, 24, 48), (48, 48, 96)]
+                if len(req.channels) == 4
+                else [tuple(max(1, c // 2) for c in req.beta_counts), req.beta_counts, tuple(2 * c for c in req.beta_counts), tuple(4 * c for c in req.beta_counts)]
+            )
+            levels = counts if args.study == "directions" else [2, 5, 10, 20, 40, 80]
+            bar = _progress_bar(len(levels), args.quiet)
+            tick = None if bar is None else bar.update
+            try:
+                if args.study == "directions":
+                    rows_res = [(" x ".join(map(str, c)), res) for c, res in rms.direction_study(plant, req, counts, progress=tick)]
+                    paper = {" x ".join(map(str, c)): (mean, mn, fail) for c, mean, mn, fail in rms.PAPER_TABLE_DIRECTIONS}
+                else:
+                    rows_res = [(f"{n} x {n}", res) for n, res in rms.attitude_study(plant, req, levels, progress=tick)]
+                    paper = {f"{n} x {n}": (mean, mn, fail) for n, mean, mn, fail in rms.PAPER_TABLE_ATTITUDE}
+            finally:
+                if bar is not None:
+                    bar.close()
+            rows = []
+            for label, res in rows_res:
+                ref = paper.get(label) if len(req.channels) == 4 else None
+                paper_text = "-" if ref is None else f"{ref[0]:.3f} / {ref[1]:.3f} / {ref[2]:.2f} %"
+                rows.append(_metrics_row(label, res) + [paper_text])
+            full_header = header + ["paper (its vehicle): mean / min / failure"]
+            md = "| " + " | ".join(full_header) + " |\n|" + "---|" * len(full_header) + "\n"
+            md += "".join("| " + " | ".join(r) + " |\n" for r in rows)
+            buf = io.StringIO()
+            w = csv.writer(buf, lineterminator="\n")
+            w.writerow(["resolution", "n_directions", "mean_margin", "min_margin", "failure_percent", "seconds"])
+            for label, res in rows_res:
+                w.writerow([label, res.n_directions, repr(res.mean_margin), repr(res.min_margin), repr(res.failure_percent), repr(sum(res.seconds.values()))])
+            writer.write_text(f"rms_study_{args.study}.md", md)
+            writer.write_text(f"rms_study_{args.study}.csv", buf.getvalue())
+            writer.write_text(
+                f"rms_study_{args.study}.json",
+                _dumps({"plant": plant.name, "study": args.study, "requirements": req.to_dict(), "rows": [
+                    {"resolution": label, "n_directions": res.n_directions, "mean_margin": res.mean_margin, "min_margin": res.min_margin,
+                     "failure_percent": res.failure_percent, "seconds": res.seconds} for label, res in rows_res]}),
+            )
+            written = writer.commit()
+            if not args.quiet:
+                print(f"plant {plant.name}, {args.study} study, channels {', '.join(req.channels)}")
+                print(_table_text(rows, full_header))
+                print(f"wrote {', '.join(str(p) for p in written)}")
+            return 0
+
+        res = rms.analyse(plant, req)
+        tr = res.disturbance.trim
+        failed_trims = [
+            {"v_control": tr.v_control[i].tolist(), "status": str(tr.status[i]), "residual_N": float(tr.residual[i])}
+            for i in np.flatnonzero(~tr.converged)
+        ]
+        data = {
+            "plant": plant.name,
+            "requirements": req.to_dict(),
+            "channels": list(res.channels),
+            "direction_kind": res.direction_kind,
+            "n_directions": res.n_directions,
+            "n_disturbance_points": int(res.disturbance.points.shape[0]),
+            "n_trim_points": int(tr.status.size),
+            "failed_trims": failed_trims,
+            "mean_margin": res.mean_margin,
+            "min_margin": res.min_margin,
+            "failure_percent": res.failure_percent,
+            "controllable": res.controllable,
+            "worst_directions": res.worst(10),
+            "seconds": res.seconds,
+            "units": "directions and accelerations in SI: n_z in 1 (deviation from hover), rates in rad/s^2",
+        }
+        writer.write_text("rms.json", _dumps(data))
+        with open(writer.path("rms.npz"), "wb") as fh:
+            np.savez_compressed(
+                fh,
+                directions=res.directions,
+                a_disturbance=res.a_disturbance,
+                a_maneuver=res.a_maneuver,
+                a_required=res.a_required,
+                a_attainable=res.a_attainable,
+                margin=res.margin,
+                disturbance_points=res.disturbance.points,
+                B=res.ams.B,
+                u_min=res.ams.u_min,
+                u_max=res.ams.u_max,
+                origin=res.ams.origin,
+            )
+        if not args.no_figures:
+            from . import plots
+
+            plots.plot_rms_cross_sections(
+                rms.plane_sections(res),
+                writer.path("rms_sets.png"),
+                title=f"{plant.name}: RMS (disturbance + maneuver) and AMS in the channel-pair planes — "
+                f"mean(m) {res.mean_margin:.3f}, min(m) {res.min_margin:.3f}, failure {res.failure_percent:.2f} %",
+            )
+    except BaseException:
+        writer.abort()
+        raise
+    written = writer.commit()
+    if not args.quiet:
+        print(f"plant {plant.name}, channels {', '.join(res.channels)}, {res.n_directions:,} {res.direction_kind} directions, "
+              f"{res.disturbance.points.shape[0]:,} disturbance points, {len(failed_trims)} failed trims")
+        print(_table_text([_metrics_row(" x ".join(map(str, req.beta_counts)) if res.direction_kind == "grid" else "uniform", res)], header))
+        print(f"controllable (eq. 31): {'yes' if res.controllable else 'no'}; {sum(res.seconds.values()):.3f} s")
+        print(f"wrote {', '.join(str(p) for p in written)}")
+    return 0
+
+
 def _cmd_ams(args: argparse.Namespace) -> int:
     from .aircraft import effectiveness_matrix, hover_ams, load_plant
     from .aircraft.rotors import check_channels
@@ -457,6 +617,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "aero": _cmd_aero,
         "trim": _cmd_trim,
         "ams": _cmd_ams,
+        "rms": _cmd_rms,
     }
     try:
         return commands[args.command](args)

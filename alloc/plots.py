@@ -151,3 +151,67 @@ def plot_error_histogram(
     ax.set_title(title, fontsize=11)
     fig.savefig(path, dpi=120, format="png")
     plt.close(fig)
+
+
+#: Display units of the channels in RMS figures: (label, factor from SI).
+CHANNEL_DISPLAY = {
+    "n_z": ("Δn_z [-]", 1.0),
+    "p_dot": ("ṗ [°/s²]", 180.0 / np.pi),
+    "q_dot": ("q̇ [°/s²]", 180.0 / np.pi),
+    "r_dot": ("ṙ [°/s²]", 180.0 / np.pi),
+}
+
+
+def plot_rms_cross_sections(
+    sections: list[dict[str, object]], path: str | os.PathLike[str], *, title: str
+) -> None:
+    """The paper's figure 5: RMS and AMS in each channel-pair plane.
+
+    Parameters
+    ----------
+    sections : list of dict
+        One per channel pair, with ``pair`` (two channel names), ``directions``
+        (m, 2) unit in-plane directions (SI channel units), and ``a_disturbance``,
+        ``a_maneuver``, ``a_attainable`` (m,) along them.  The disturbance part
+        is drawn as an area, the maneuver part stacked on it, the total RMS and
+        the AMS as lines, and directions with a negative margin marked.
+    path : path-like
+    title : str
+    """
+    plt = _pyplot()
+    rows, cols = (2, 3) if len(sections) > 3 else (1, len(sections))
+    fig, axes = plt.subplots(rows, cols, figsize=(4.6 * cols, 4.3 * rows), squeeze=False, constrained_layout=True)
+    for ax, sec in zip(axes.flat, sections):
+        ci, cj = sec["pair"]
+        (li, fi), (lj, fj) = CHANNEL_DISPLAY[ci], CHANNEL_DISPLAY[cj]
+        d = np.asarray(sec["directions"])
+        f = np.array([fi, fj])
+        a_d, a_m, a_a = (np.asarray(sec[k]) for k in ("a_disturbance", "a_maneuver", "a_attainable"))
+        closed = lambda a: np.vstack([(a[:, None] * d) * f, ((a[:1, None] * d[:1]) * f)])  # noqa: E731
+        dist, req, att = closed(a_d), closed(a_d + a_m), closed(a_a)
+        ax.fill(req[:, 0], req[:, 1], color="tab:orange", alpha=0.55, lw=0, label="maneuver part")
+        ax.fill(dist[:, 0], dist[:, 1], color="tab:purple", alpha=0.75, lw=0, label="disturbance part")
+        ax.plot(req[:, 0], req[:, 1], color="tab:red", lw=1.6, label="RMS")
+        ax.plot(att[:, 0], att[:, 1], color="tab:blue", lw=1.6, label="AMS")
+        fail = a_a < a_d + a_m
+        if np.any(fail):
+            pts = (a_a[fail, None] * d[fail]) * f
+            ax.plot(pts[:, 0], pts[:, 1], "kx", ms=4, mew=1.0, label="m < 0")
+        ax.axhline(0, color="0.7", lw=0.6)
+        ax.axvline(0, color="0.7", lw=0.6)
+        ax.set_xlabel(li)
+        ax.set_ylabel(lj)
+        ax.grid(alpha=0.3)
+    for ax in list(axes.flat)[len(sections) :]:
+        ax.axis("off")
+    handles, labels = axes.flat[0].get_legend_handles_labels()
+    for ax in axes.flat[1 : len(sections)]:
+        h, lab = ax.get_legend_handles_labels()
+        for hh, ll in zip(h, lab):
+            if ll not in labels:
+                handles.append(hh)
+                labels.append(ll)
+    fig.legend(handles, labels, loc="lower center", ncol=5, fontsize=9, bbox_to_anchor=(0.5, -0.04))
+    fig.suptitle(title, fontsize=11)
+    fig.savefig(path, dpi=120, format="png", bbox_inches="tight")
+    plt.close(fig)

@@ -9,8 +9,9 @@ import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
 from ..errors import AllocError, FlatSetError, SetTooLargeError
+from . import zonotope as zt
 
-__all__ = ["MAX_QHULL_INPUTS", "box_corners", "qhull_hrep", "hull_hrep"]
+__all__ = ["MAX_QHULL_INPUTS", "box_corners", "qhull_hrep", "hull_hrep", "PointHull"]
 
 #: Largest m for which the 2^m box corners are sent to qhull.
 MAX_QHULL_INPUTS = 20
@@ -76,3 +77,59 @@ def qhull_hrep(B: np.ndarray, u_min: np.ndarray, u_max: np.ndarray, origin: np.n
         )
     corners = box_corners(u_min, u_max) @ B.T
     return hull_hrep(corners, origin, name=f"{corners.shape[0]} mapped box corners")
+
+
+class PointHull:
+    """Convex hull of a point cloud that contains a reference point, for ray scales from it.
+
+    The hull is computed by qhull in the affine span of the points (so a flat
+    cloud, e.g. a plant without aerodynamics, is handled: directions leaving
+    the span get λ = 0).  The reference point must lie in the hull (include it
+    among the points).
+
+    Parameters
+    ----------
+    points : ndarray, shape (p, k)
+    origin : ndarray, shape (k,)
+        The point rays start from.
+
+    Attributes
+    ----------
+    basis : ndarray, shape (k, r)
+        Orthonormal basis of the span of ``points - origin``.
+    normals, offsets : ndarray
+        H-representation in reduced coordinates ``basis.T @ (x - origin)``:
+        ``normals @ y <= offsets``.
+    """
+
+    def __init__(self, points: np.ndarray, origin: np.ndarray) -> None:
+        rel = np.asarray(points, float) - np.asarray(origin, float)
+        scale = float(np.max(np.abs(rel))) if rel.size else 0.0
+        self.size = scale
+        self.basis = zt._reduce(rel.T) if scale > 0 else np.zeros((rel.shape[1], 0))
+        r = self.basis.shape[1]
+        local = rel @ self.basis
+        if r == 0:
+            self.normals, self.offsets = np.zeros((0, 0)), np.zeros(0)
+        elif r == 1:
+            self.normals = np.array([[1.0], [-1.0]])
+            self.offsets = np.array([local[:, 0].max(), -local[:, 0].min()])
+        else:
+            self.normals, self.offsets = hull_hrep(local, np.zeros(r), name="points")
+        tiny = 1e-13 * max(scale, np.finfo(float).tiny)
+        if self.offsets.size and self.offsets.min() < -1e-9 * max(scale, np.finfo(float).tiny):
+            raise AllocError(f"the reference point lies outside the hull of the points by {-self.offsets.min():.3g}")
+        self.offsets = np.where(self.offsets <= tiny, 0.0, self.offsets)
+
+    def ray_scale(self, directions: np.ndarray) -> np.ndarray:
+        """Largest λ >= 0 with ``origin + λ d`` in the hull, for each row d (n, k)."""
+        n = directions.shape[0]
+        r = self.basis.shape[1]
+        if r == 0:
+            return np.zeros(n)
+        reduced = zt.thin_matmul(directions, self.basis)
+        off = np.linalg.norm(directions - reduced @ self.basis.T, axis=1)
+        leaving = off > 1e-10 * np.linalg.norm(directions, axis=1)
+        scale, _ = zt.ray_scale_hrep(self.normals, self.offsets, reduced)
+        scale[leaving] = 0.0
+        return scale

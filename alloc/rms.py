@@ -1,0 +1,383 @@
+"""Required moment sets and controllability margins (Söpper, Zhang, Bähr, Holzapfel 2021, sections 2.1-2.5).
+
+Pipeline, all in the generalized-force channels (Δn_z = n_z - 1 and angular
+accelerations in rad/s²; deviations from hover):
+
+1. trim at every boundary point of the airspeed envelope (eq. 10);
+2. attitude deviations around each trim (eq. 11-14), air velocity fixed;
+3. disturbance accelerations (eq. 15-19): required moments = -aerodynamic
+   moments, required thrust from eq. 17, ``I^-1 (L, M, N)``, ``n_z = T/(m g)``;
+4. the disturbance set: convex hull of those points and the hover point;
+5. query directions (eq. 20-24, or uniform on the scaled sphere);
+6. ``a_RMS,D`` (hull), ``a_RMS,M`` (eq. 29), ``a_RMS`` (eq. 30), ``a_AMS``
+   (the rotors' AMS from hover), margins (eq. 32), criterion (eq. 31).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .aircraft.envelope import cuboid_boundary_points, ellipsoid_boundary_points
+from .aircraft.frames import body_from_control
+from .aircraft.plant import Plant
+from .aircraft.rotors import hover_ams
+from .aircraft.trim import AeroModel, TrimResult, aero_forces_moments, default_aero_model, trim
+from .errors import InputError
+from .geometry.ams import AttainableMomentSet
+from .geometry.hull import PointHull
+from .rays import boundary_scale
+from .requirements import Requirements
+
+__all__ = [
+    "attitude_bounds",
+    "disturbance_points",
+    "spherical_directions",
+    "uniform_scaled_directions",
+    "query_directions",
+    "maneuver_scale",
+    "margins",
+    "RMSResult",
+    "analyse",
+    "direction_study",
+    "attitude_study",
+    "PAPER_TABLE_DIRECTIONS",
+    "PAPER_TABLE_ATTITUDE",
+    "plane_sections",
+]
+
+#: The paper's table 1 (its vehicle): n_beta, mean(m), min(m), failure %.
+PAPER_TABLE_DIRECTIONS = (
+    ((6, 6, 12), 0.391, -0.298, 18.52),
+    ((12, 12, 24), 0.391, -0.367, 15.50),
+    ((24, 24, 48), 0.398, -0.369, 14.94),
+    ((48, 48, 96), 0.403, -0.371, 14.69),
+)
+#: The paper's table 2 (its vehicle): n_Φ = n_Θ, mean(m), min(m), failure %.
+PAPER_TABLE_ATTITUDE = (
+    (2, 0.414, -0.318, 14.04),
+    (5, 0.399, -0.365, 14.83),
+    (10, 0.398, -0.369, 14.94),
+    (20, 0.397, -0.370, 14.96),
+    (40, 0.397, -0.370, 14.97),
+    (80, 0.397, -0.370, 14.97),
+)
+
+
+def attitude_bounds(trim_angle: np.ndarray, limits: tuple[float, float], overshoot: float) -> tuple[np.ndarray, np.ndarray]:
+    """Equations 11-14: ``[min(lo, trim - overshoot), max(hi, trim + overshoot)]`` per trim point [rad]."""
+    trim_angle = np.asarray(trim_angle, float)
+    return np.minimum(limits[0], trim_angle - overshoot), np.maximum(limits[1], trim_angle + overshoot)
+
+
+def _channel_values(plant: Plant, force: np.ndarray, moment: np.ndarray, phi: np.ndarray, theta: np.ndarray, channels: Sequence[str]) -> np.ndarray:
+    """Disturbance accelerations (eq. 15-19) of aerodynamic forces/moments at attitudes, as deviations from hover."""
+    X, Y, Z = force[:, 0], force[:, 1], force[:, 2]
+    thrust = Z - np.tan(theta) / np.cos(phi) * X + np.tan(phi) * Y + plant.weight_n / (np.cos(theta) * np.cos(phi))  # eq. 17
+    ang = np.linalg.solve(plant.inertia_kg_m2, -moment.T).T  # eq. 15 and 18
+    values = {"n_z": thrust / plant.weight_n - 1.0, "p_dot": ang[:, 0], "q_dot": ang[:, 1], "r_dot": ang[:, 2]}  # eq. 19
+    return np.column_stack([values[c] for c in channels])
+
+
+@dataclass(frozen=True)
+class DisturbanceSet:
+    """The disturbance points and their hull.
+
+    Attributes
+    ----------
+    points : ndarray, shape (p, k)
+        Trim points, attitude-deviation points and the hover point (0), in the
+        channels, as deviations from hover.
+    trim : TrimResult
+        Trim at every envelope boundary point (failed ones are excluded from the
+        points and listed by their status).
+    hull : PointHull
+    seconds : dict of str to float
+    """
+
+    points: np.ndarray
+    trim: TrimResult
+    hull: PointHull
+    seconds: dict[str, float]
+
+
+def disturbance_points(plant: Plant, req: Requirements, *, aero: AeroModel | None = None) -> DisturbanceSet:
+    """Steps 1-4: trim the envelope, deviate the attitudes, collect the disturbance accelerations, hull them."""
+    clock = time.perf_counter
+    model = default_aero_model(plant) if aero is None else aero
+    t0 = clock()
+    lim = np.array(req.velocity_limits_m_s)
+    if req.envelope == "cuboid":
+        v = cuboid_boundary_points(-lim, lim, req.velocity_counts)
+    else:
+        v = ellipsoid_boundary_points(lim, req.velocity_counts)
+    tr = trim(plant, v, aero=model)
+    t1 = clock()
+    ok = np.flatnonzero(tr.converged)
+    phi_lo, phi_hi = attitude_bounds(tr.phi[ok], req.phi_range_rad, req.overshoot_phi_rad)
+    th_lo, th_hi = attitude_bounds(tr.theta[ok], req.theta_range_rad, req.overshoot_theta_rad)
+    s_phi = np.linspace(0.0, 1.0, req.n_phi)
+    s_th = np.linspace(0.0, 1.0, req.n_theta)
+    phi = phi_lo[:, None, None] + (phi_hi - phi_lo)[:, None, None] * s_phi[None, :, None]
+    theta = th_lo[:, None, None] + (th_hi - th_lo)[:, None, None] * s_th[None, None, :]
+    phi, theta = np.broadcast_arrays(phi, theta)
+    n_att = req.n_phi * req.n_theta
+    phi = np.concatenate([tr.phi[ok], phi.reshape(-1)])  # the trim points themselves first
+    theta = np.concatenate([tr.theta[ok], theta.reshape(-1)])
+    v_c = np.concatenate([v[ok], np.repeat(v[ok], n_att, axis=0)])
+    v_b = np.einsum("nij,nj->ni", body_from_control(phi, theta), v_c)
+    force, moment = aero_forces_moments(plant, model, v_b)
+    pts = _channel_values(plant, force, moment, phi, theta, req.channels)
+    pts = np.vstack([np.zeros((1, len(req.channels))), pts])  # the zero-disturbance hover point
+    t2 = clock()
+    hull = PointHull(pts, np.zeros(len(req.channels)))
+    t3 = clock()
+    return DisturbanceSet(pts, tr, hull, {"trim": t1 - t0, "disturbance_points": t2 - t1, "hull": t3 - t2})
+
+
+def spherical_directions(scales: Sequence[float], counts: Sequence[int]) -> np.ndarray:
+    """Query directions from n-spherical angles (eq. 20-24), linearly spaced.
+
+    For k channels, k - 1 angles: β_1 .. β_{k-2} in [0, π] (end points
+    included) and β_{k-1} in [0, 2π) (end point excluded), with the given
+    counts.  ``d_1 = s_1 cos β_1``, ``d_i = s_i sin β_1 ... sin β_{i-1} cos β_i``,
+    ``d_k = s_k sin β_1 ... sin β_{k-1}``, then normalised.  The poles repeat
+    (as in the paper, which counts ``n_β = Π counts`` directions).
+
+    Returns
+    -------
+    ndarray, shape (Π counts, k)
+        Unit directions in the channels' units.
+    """
+    s = np.asarray(scales, float)
+    k = s.size
+    if len(counts) != k - 1:
+        raise InputError(f"counts must have {k - 1} entries for {k} channels; got {list(counts)}")
+    axes = [np.linspace(0.0, np.pi, int(c)) for c in counts[:-1]]
+    axes.append(np.linspace(0.0, 2.0 * np.pi, int(counts[-1]), endpoint=False))
+    grids = np.meshgrid(*axes, indexing="ij")
+    beta = [g.ravel() for g in grids]
+    d = np.empty((beta[0].size, k))
+    sin_prod = np.ones(beta[0].size)
+    for i in range(k - 1):
+        d[:, i] = s[i] * sin_prod * np.cos(beta[i])
+        sin_prod = sin_prod * np.sin(beta[i])
+    d[:, k - 1] = s[k - 1] * sin_prod
+    return d / np.linalg.norm(d, axis=1)[:, None]
+
+
+def uniform_scaled_directions(scales: Sequence[float], n: int, seed: int) -> np.ndarray:
+    """Directions uniform on the unit sphere of the scaled coordinates, mapped back and normalised."""
+    from .geometry.directions import uniform_directions
+
+    s = np.asarray(scales, float)
+    d = uniform_directions(n, s.size, seed=seed) * s
+    return d / np.linalg.norm(d, axis=1)[:, None]
+
+
+def query_directions(req: Requirements) -> np.ndarray:
+    """The requirement's query directions (grid or uniform), shape (n, k), unit length."""
+    scales = [req.scales[c] for c in req.channels]
+    if req.directions == "grid":
+        return spherical_directions(scales, req.beta_counts)
+    return uniform_scaled_directions(scales, req.n_uniform, req.seed)
+
+
+def maneuver_scale(directions: np.ndarray, limits: Sequence[float]) -> np.ndarray:
+    """Equation 29: ``a_RMS,M = 1 / max(|d ⊘ limits|)``, the ray scale of the maneuver cuboid."""
+    return 1.0 / np.max(np.abs(directions / np.asarray(limits, float)), axis=1)
+
+
+def margins(a_attainable: np.ndarray, a_required: np.ndarray) -> np.ndarray:
+    """Equation 32: ``m = (a_AMS - a_RMS) / a_AMS``; ``-inf`` where nothing is attainable but something is required."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        m = (a_attainable - a_required) / a_attainable
+    return np.where(a_attainable > 0, m, np.where(a_required > 0, -np.inf, 0.0))
+
+
+@dataclass(frozen=True)
+class RMSResult:
+    """Required and attainable accelerations along every query direction.
+
+    Attributes
+    ----------
+    channels : tuple of str
+    directions : ndarray, shape (n, k)
+        Unit query directions (channel units: n_z in 1, rates in rad/s²).
+    direction_kind : str
+        ``"grid"`` or ``"uniform"``.
+    a_disturbance, a_maneuver, a_required, a_attainable : ndarray, shape (n,)
+        ``a_RMS,D``, ``a_RMS,M``, ``a_RMS = a_RMS,D + a_RMS,M``, ``a_AMS``.
+    margin : ndarray, shape (n,)
+        Equation 32.
+    disturbance : DisturbanceSet
+    ams : AttainableMomentSet
+    requirements : Requirements
+    seconds : dict of str to float
+    """
+
+    channels: tuple[str, ...]
+    directions: np.ndarray
+    direction_kind: str
+    a_disturbance: np.ndarray
+    a_maneuver: np.ndarray
+    a_required: np.ndarray
+    a_attainable: np.ndarray
+    margin: np.ndarray
+    disturbance: DisturbanceSet
+    ams: AttainableMomentSet
+    requirements: Requirements
+    seconds: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def n_directions(self) -> int:
+        return int(self.directions.shape[0])
+
+    @property
+    def mean_margin(self) -> float:
+        return float(np.mean(self.margin))
+
+    @property
+    def min_margin(self) -> float:
+        return float(np.min(self.margin))
+
+    @property
+    def failure_percent(self) -> float:
+        """Percentage of directions with m < 0."""
+        return 100.0 * float(np.mean(self.margin < 0))
+
+    @property
+    def controllable(self) -> bool:
+        """Equation 31: ``min(a_AMS - a_RMS) >= 0``."""
+        return bool(np.min(self.a_attainable - self.a_required) >= 0)
+
+    def worst(self, count: int = 10) -> list[dict[str, object]]:
+        """The ``count`` directions with the smallest margin, each with its parts."""
+        order = np.argsort(self.margin, kind="stable")[:count]
+        return [
+            {
+                "index": int(i),
+                "direction": dict(zip(self.channels, self.directions[i].tolist())),
+                "a_disturbance": float(self.a_disturbance[i]),
+                "a_maneuver": float(self.a_maneuver[i]),
+                "a_required": float(self.a_required[i]),
+                "a_attainable": float(self.a_attainable[i]),
+                "margin": float(self.margin[i]),
+            }
+            for i in order
+        ]
+
+
+def _evaluate(
+    directions: np.ndarray, dist: DisturbanceSet, ams: AttainableMomentSet, req: Requirements
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, float]]:
+    clock = time.perf_counter
+    t0 = clock()
+    a_d = dist.hull.ray_scale(directions)
+    t1 = clock()
+    a_m = maneuver_scale(directions, [req.maneuver[c] for c in req.channels])
+    t2 = clock()
+    a_a = boundary_scale(ams, directions)
+    t3 = clock()
+    return a_d, a_m, a_a, {"a_disturbance": t1 - t0, "a_maneuver": t2 - t1, "a_attainable": t3 - t2}
+
+
+def analyse(
+    plant: Plant,
+    req: Requirements | None = None,
+    *,
+    tilts: object = None,
+    aero: AeroModel | None = None,
+    disturbance: DisturbanceSet | None = None,
+) -> RMSResult:
+    """The whole RMS/AMS comparison for one plant and one set of requirements.
+
+    Parameters
+    ----------
+    plant : Plant
+    req : Requirements, optional
+        Default: the paper's requirements in all four channels.
+    tilts : array_like, shape (n_rotors,), optional
+        Rotor tilts [rad] (default: the plant file's).
+    aero : AeroModel, optional
+        Default: the plant's committed table or build-up model.
+    disturbance : DisturbanceSet, optional
+        Reuse a disturbance set computed for the same plant and requirements.
+
+    Returns
+    -------
+    RMSResult
+    """
+    req = Requirements() if req is None else req
+    clock = time.perf_counter
+    dist = disturbance_points(plant, req, aero=aero) if disturbance is None else disturbance
+    t0 = clock()
+    directions = query_directions(req)
+    t1 = clock()
+    ams = hover_ams(plant, tilts, req.channels)
+    t2 = clock()
+    a_d, a_m, a_a, times = _evaluate(directions, dist, ams, req)
+    a_r = a_d + a_m  # eq. 30
+    seconds = dict(dist.seconds) if disturbance is None else {}
+    seconds |= {"directions": t1 - t0, "ams": t2 - t1} | times
+    return RMSResult(req.channels, directions, req.directions, a_d, a_m, a_r, a_a, margins(a_a, a_r), dist, ams, req, seconds)
+
+
+def direction_study(
+    plant: Plant,
+    req: Requirements,
+    counts: Sequence[Sequence[int]] = ((6, 6, 12), (12, 12, 24), (24, 24, 48), (48, 48, 96)),
+    *,
+    progress: Callable[[int], None] | None = None,
+) -> list[tuple[tuple[int, ...], RMSResult]]:
+    """Table 1: the same disturbance set, query grids of growing resolution."""
+    dist = disturbance_points(plant, req)
+    out = []
+    for c in counts:
+        out.append((tuple(c), analyse(plant, req.with_(directions="grid", n_beta=tuple(c)), disturbance=dist)))
+        if progress is not None:
+            progress(1)
+    return out
+
+
+def attitude_study(
+    plant: Plant,
+    req: Requirements,
+    counts: Sequence[int] = (2, 5, 10, 20, 40, 80),
+    *,
+    progress: Callable[[int], None] | None = None,
+) -> list[tuple[int, RMSResult]]:
+    """Table 2: the same query directions, attitude grids n_Φ = n_Θ of growing resolution."""
+    out = []
+    for n in counts:
+        out.append((int(n), analyse(plant, req.with_(n_phi=int(n), n_theta=int(n)))))
+        if progress is not None:
+            progress(1)
+    return out
+
+
+def plane_sections(result: RMSResult, n_angles: int = 360) -> list[dict[str, object]]:
+    """Cross-sections of the sets in every channel-pair plane (for the paper's figure 5).
+
+    For each pair (i, j), ``n_angles`` directions in that plane
+    (``s_i cos θ e_i + s_j sin θ e_j``, normalised, with the requirement's
+    channel scales) and the disturbance, maneuver and attainable scales along
+    them.
+    """
+    req = result.requirements
+    k = len(result.channels)
+    theta = np.linspace(0.0, 2.0 * np.pi, n_angles, endpoint=False)
+    out = []
+    for i in range(k):
+        for j in range(i + 1, k):
+            ci, cj = result.channels[i], result.channels[j]
+            d2 = np.column_stack([req.scales[ci] * np.cos(theta), req.scales[cj] * np.sin(theta)])
+            d2 /= np.linalg.norm(d2, axis=1)[:, None]
+            d = np.zeros((n_angles, k))
+            d[:, i], d[:, j] = d2[:, 0], d2[:, 1]
+            a_d, a_m, a_a, _ = _evaluate(d, result.disturbance, result.ams, req)
+            out.append({"pair": (ci, cj), "directions": d2, "a_disturbance": a_d, "a_maneuver": a_m, "a_attainable": a_a})
+    return out
