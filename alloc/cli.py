@@ -378,10 +378,10 @@ def _cmd_sets(args: argparse.Namespace) -> int:
     for name in builtin_sets():
         data = json.loads(builtin_set_path(name).read_text(encoding="utf-8"))
         print(f"{name}: {data.get('description', '')}")
-    import tomllib
+    from .io import read_toml
 
     for name in builtin_plants():
-        data = tomllib.loads(plant_path(name).read_text(encoding="utf-8"))
+        data = read_toml(plant_path(name), "plant")
         print(f"plant {name}: {data.get('description', '')}")
     return 0
 

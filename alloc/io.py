@@ -25,6 +25,7 @@ __all__ = [
     "data_folder",
     "builtin_sets",
     "builtin_set_path",
+    "read_toml",
     "load_set",
     "set_to_dict",
     "load_rows",
@@ -69,6 +70,20 @@ def _read_json(path: Path, what: str) -> object:
         return json.loads(text)
     except json.JSONDecodeError as exc:
         raise DataFileError(f"{what} file {str(path)!r} is not valid JSON: {exc.msg} at line {exc.lineno}") from None
+
+
+def read_toml(path: Path, what: str) -> dict:
+    """Parse a TOML file, or raise :class:`DataFileError` naming ``what`` file it is."""
+    import tomllib
+
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise DataFileError(f"{what} file {str(path)!r} does not exist") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise DataFileError(f"{what} file {str(path)!r} is not valid TOML: {exc}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise DataFileError(f"{what} file {str(path)!r} cannot be read: {exc.__class__.__name__}") from None
 
 
 def load_set(path: str | os.PathLike[str]) -> AttainableMomentSet:

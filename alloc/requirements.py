@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import math
 import os
-import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -157,13 +156,10 @@ def load_requirements(path: str | os.PathLike[str]) -> Requirements:
         [scales]     n_z = 2, p_dot = 1000, q_dot = 1000, r_dot = 120      # deg/s^2 for rates
         [maneuver]   n_z = 0.3058, p_dot = 90, q_dot = 90, r_dot = 30      # Δn_z in 1, deg/s^2
     """
+    from .io import read_toml
+
     path = Path(path)
-    try:
-        raw = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise DataFileError(f"requirements file {str(path)!r} does not exist") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise DataFileError(f"requirements file {str(path)!r} is not valid TOML: {exc}") from None
+    raw = read_toml(path, "requirements")
     known = {"channels", "envelope", "attitude", "directions", "scales", "maneuver", "description"}
     unknown = sorted(set(raw) - known)
     if unknown:

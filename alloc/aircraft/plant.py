@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import math
 import os
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -314,14 +313,9 @@ def load_plant(name_or_path: str | os.PathLike[str]) -> Plant:
     """
     path = plant_path(name_or_path)
     source = str(path)
-    try:
-        raw = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise DataFileError(f"plant file {source!r} does not exist") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise DataFileError(f"plant file {source!r} is not valid TOML: {exc}") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise DataFileError(f"plant file {source!r} cannot be read: {exc.__class__.__name__}") from None
+    from ..io import read_toml
+
+    raw = read_toml(path, "plant")
     top = _Reader(raw, "", source)
     name = top.get("name")
     if not isinstance(name, str) or not name:
