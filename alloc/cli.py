@@ -122,6 +122,24 @@ def _build_parser() -> argparse.ArgumentParser:
     r.add_argument("--no-figures", action="store_true", help="skip the PNG figure")
     r.add_argument("--quiet", action="store_true", help="no progress bar and no table")
 
+    o = sub.add_parser(
+        "optimize",
+        help="rotor tilt angles that maximise the AMS's coverage of the RMS (cost J = Σ 1/λ)",
+        description="Configuration optimization of the rotor tilts (Zhang et al. 2021): seeded differential evolution "
+        "with a local polish under cond(S B) <= limit, and a dense sweep of the single angle.",
+    )
+    o.add_argument("--plant", default=DEFAULT_PLANT, metavar="NAME", help=f"plant file or built-in plant (default {DEFAULT_PLANT})")
+    o.add_argument("--requirements", type=Path, metavar="FILE", help="requirements TOML (default: the paper's)")
+    o.add_argument("--mode", choices=("single", "multi", "both"), default="both", help="parameterisation(s) to optimize (default both)")
+    o.add_argument("--channels", nargs="+", default=["n_z", "p_dot", "r_dot"], metavar="C", help="channels (default n_z p_dot r_dot)")
+    o.add_argument("--n-beta", nargs="+", type=int, metavar="N", help="RMS direction grid (default 48 72 in 3-D: 3,456 directions)")
+    o.add_argument("--directions", choices=("grid", "uniform"), help="RMS directions: grid (default) or uniform")
+    o.add_argument("--condition-limit", type=float, default=None, metavar="C", help="limit of cond(S B) (default 10)")
+    o.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the optimizers (default 0)")
+    o.add_argument("--out", type=Path, default=Path("optimize-out"), metavar="DIR", help="output folder (default optimize-out)")
+    o.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    o.add_argument("--quiet", action="store_true", help="no table")
+
     am = sub.add_parser("ams", help="attainable moment set of a plant's rotors at hover", description="B, facets and the extent of the hover AMS along each channel.")
     am.add_argument("--plant", default=DEFAULT_PLANT, metavar="NAME", help=f"plant file or built-in plant (default {DEFAULT_PLANT})")
     am.add_argument("--tilt-deg", type=float, metavar="PHI", help="tilt magnitude applied with the file's sign pattern (default: the file's tilts)")
@@ -579,6 +597,94 @@ def _cmd_rms(args: argparse.Namespace) -> int:
     return 0
 
 
+#: The paper's table 1 (its vehicle): initial, single- and multi-variable designs.
+PAPER_DESIGN_TABLE = {"initial": (17.2, 11.25), "single": (13.7, 2.9), "multi": (13.2, 5.4)}
+
+
+def _cmd_optimize(args: argparse.Namespace) -> int:
+    import time
+
+    from . import design
+    from .aircraft import load_plant
+    from .aircraft.rotors import check_channels
+    from .io import AtomicWriter
+    from .requirements import DEFAULT_N_BETA, Requirements, load_requirements
+
+    plant = load_plant(args.plant)
+    channels = check_channels(args.channels)
+    req = Requirements() if args.requirements is None else load_requirements(args.requirements)
+    n_beta = tuple(args.n_beta) if args.n_beta else (design.DESIGN_N_BETA if len(channels) == 3 else DEFAULT_N_BETA[len(channels)])
+    changes: dict[str, object] = {"channels": channels, "n_beta": n_beta}
+    if args.directions is not None:
+        changes["directions"] = args.directions
+    req = req.with_(**changes)
+    limit = design.DEFAULT_CONDITION_LIMIT if args.condition_limit is None else args.condition_limit
+    writer = AtomicWriter(args.out)
+    clock = time.perf_counter
+    seconds: dict[str, float] = {}
+    t0 = clock()
+    problem = design.DesignProblem(plant, req, condition_limit=limit)
+    seconds["rms"] = clock() - t0
+    initial = plant.tilts_rad
+    t0 = clock()
+    for _ in range(200):
+        problem.cost(initial)
+    seconds["one_cost_evaluation"] = (clock() - t0) / 200
+    designs = {"initial": initial}
+    data: dict[str, object] = {"plant": plant.name, "channels": list(channels), "n_rms_directions": int(problem.directions.shape[0]),
+                               "direction_kind": req.directions, "condition_limit": limit, "seed": args.seed,
+                               "requirements": req.to_dict()}
+    single_param = design.single_variable(plant)
+    t0 = clock()
+    angles, costs, conds = design.sweep(problem, single_param)
+    seconds["sweep"] = clock() - t0
+    data |= {"sweep_deg": angles, "sweep_cost": costs, "sweep_condition": conds}
+    if args.mode in ("single", "both"):
+        t0 = clock()
+        designs["single"] = design.optimize_single(problem, seed=args.seed)
+        seconds["single"] = clock() - t0
+    if args.mode in ("multi", "both"):
+        t0 = clock()
+        designs["multi"] = design.optimize_multi(problem, seed=args.seed, start_tilts=designs.get("single"))
+        seconds["multi"] = clock() - t0
+    points = {name: problem.point(t) for name, t in designs.items()}
+    for name, pt in points.items():
+        data[name] = pt.to_dict()
+    data["seconds"] = seconds
+    data["cost_definition"] = "J = sum over RMS vertices of 1/lambda, lambda = a_AMS/a_RMS (eq. 2-3)"
+    data["condition_definition"] = "cond(S B), B rows divided by the requirements' channel scales"
+    try:
+        writer.write_text("optimize.json", _dumps(data))
+        if not args.no_figures:
+            from . import plots
+
+            marks = {"initial": (float(np.degrees(abs(initial[0]))), points["initial"].cost)}
+            if "single" in designs:
+                marks["optimum"] = (float(np.degrees(abs(designs["single"][0]))), points["single"].cost)
+            plots.plot_design_sweep(angles, costs, conds, limit, marks, writer.path("optimize_sweep.png"),
+                                    title=f"{plant.name}: cost and constraint against the single tilt angle")
+            plots.plot_design_sections(design.design_sections(problem, designs), writer.path("optimize_sets.png"),
+                                       title=f"{plant.name}: RMS and the AMS of each design ({', '.join(channels)})")
+            plots.plot_margin_cdf({name: problem.margin_factors(t) for name, t in designs.items()}, writer.path("optimize_cdf.png"),
+                                  title=f"{plant.name}: margin factors of all {problem.directions.shape[0]:,} RMS vertices")
+    except BaseException:
+        writer.abort()
+        raise
+    written = writer.commit()
+    if not args.quiet:
+        rows = []
+        for name, pt in points.items():
+            paper = PAPER_DESIGN_TABLE.get(name)
+            rows.append([name, " ".join(f"{a:+.1f}" for a in pt.angles_deg), f"{pt.cost:.2f}", f"{pt.condition_number:.2f}",
+                         f"{pt.min_margin:.3f}", f"{pt.mean_margin:.3f}", f"{pt.failure_percent:.2f} %",
+                         "-" if paper is None else f"J {paper[0]} / cond {paper[1]}"])
+        print(f"plant {plant.name}, {problem.directions.shape[0]:,} RMS directions ({req.directions}), cond(S B) <= {limit:g}, seed {args.seed}")
+        print(_table_text(rows, ["design", "angles [deg]", "cost J", "cond", "min(m)", "mean(m)", "failure", "paper (its vehicle)"]))
+        print("seconds: " + ", ".join(f"{k} {v:.4g}" for k, v in seconds.items()))
+        print(f"wrote {', '.join(str(p) for p in written)}")
+    return 0
+
+
 def _cmd_ams(args: argparse.Namespace) -> int:
     from .aircraft import effectiveness_matrix, hover_ams, load_plant
     from .aircraft.rotors import check_channels
@@ -618,6 +724,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "trim": _cmd_trim,
         "ams": _cmd_ams,
         "rms": _cmd_rms,
+        "optimize": _cmd_optimize,
     }
     try:
         return commands[args.command](args)

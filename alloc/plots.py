@@ -215,3 +215,96 @@ def plot_rms_cross_sections(
     fig.suptitle(title, fontsize=11)
     fig.savefig(path, dpi=120, format="png", bbox_inches="tight")
     plt.close(fig)
+
+
+def plot_design_sweep(
+    angles_deg: np.ndarray,
+    cost: np.ndarray,
+    condition: np.ndarray,
+    condition_limit: float,
+    marks: dict[str, tuple[float, float]],
+    path: str | os.PathLike[str],
+    *,
+    title: str,
+) -> None:
+    """Cost J and the condition-number constraint against the single tilt angle (the paper's figure 11).
+
+    ``marks`` maps a label (e.g. "initial", "optimum") to (angle [deg], cost).
+    """
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(8, 4.6), constrained_layout=True)
+    ax.plot(angles_deg, cost, color="C0", lw=1.8, label="cost J = Σ 1/λ")
+    infeasible = condition > condition_limit
+    if np.any(infeasible):
+        ax.fill_between(angles_deg, np.nanmin(cost) * 0.9, np.nanmax(cost) * 1.1, where=infeasible, color="0.85", step="mid", label=f"cond > {condition_limit:g} (infeasible)")
+    for (label, (a, c)), style in zip(marks.items(), ("o", "*", "s", "D")):
+        ax.plot([a], [c], style, ms=11 if style == "*" else 8, color="C3" if style == "*" else "C1", label=f"{label}: φ = {a:.2f}°, J = {c:.1f}")
+    ax.set_xlabel("tilt angle φ [°]")
+    ax.set_ylabel("cost J (log)")
+    ax.set_yscale("log")
+    ax.grid(alpha=0.3)
+    ax2 = ax.twinx()
+    ax2.plot(angles_deg, condition, color="C2", lw=1.4, ls="--", label="condition number of S B")
+    ax2.axhline(condition_limit, color="C2", lw=0.8, ls=":")
+    ax2.set_ylabel("condition number of S B (log)", color="C2")
+    ax2.set_yscale("log")
+    h1, l1 = ax.get_legend_handles_labels()
+    h2, l2 = ax2.get_legend_handles_labels()
+    ax.legend(h1 + h2, l1 + l2, fontsize=8, loc="upper center")
+    ax.set_title(title, fontsize=11)
+    fig.savefig(path, dpi=120, format="png")
+    plt.close(fig)
+
+
+def plot_design_sections(sections: list[dict[str, object]], path: str | os.PathLike[str], *, title: str) -> None:
+    """RMS and the AMS of several designs in each channel-pair plane (the paper's figures 8, 12, 14, 15)."""
+    plt = _pyplot()
+    n = len(sections)
+    rows, cols = (2, 3) if n > 3 else (1, n)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.8 * cols, 4.4 * rows), squeeze=False, constrained_layout=True)
+    styles = {"initial": ("C0", "-"), "single": ("C1", "-"), "multi": ("C2", "--")}
+    for ax, sec in zip(axes.flat, sections):
+        ci, cj = sec["pair"]
+        (li, fi), (lj, fj) = CHANNEL_DISPLAY[ci], CHANNEL_DISPLAY[cj]
+        f = np.array([fi, fj])
+        d = np.asarray(sec["directions"])
+        closed = lambda a: np.vstack([(a[:, None] * d) * f, (a[:1, None] * d[:1]) * f])  # noqa: E731
+        req = closed(np.asarray(sec["a_required"]))
+        ax.fill(req[:, 0], req[:, 1], color="tab:red", alpha=0.25, lw=0)
+        ax.plot(req[:, 0], req[:, 1], color="tab:red", lw=1.6, label="RMS")
+        for i, (name, a) in enumerate(sec["a_attainable"].items()):
+            colour, ls = styles.get(name, (f"C{i + 3}", "-"))
+            pts = closed(np.asarray(a))
+            ax.plot(pts[:, 0], pts[:, 1], color=colour, ls=ls, lw=1.5, label=f"AMS {name}")
+        ax.axhline(0, color="0.7", lw=0.6)
+        ax.axvline(0, color="0.7", lw=0.6)
+        ax.set_xlabel(li)
+        ax.set_ylabel(lj)
+        ax.grid(alpha=0.3)
+    for ax in list(axes.flat)[n:]:
+        ax.axis("off")
+    axes.flat[0].legend(fontsize=8)
+    fig.suptitle(title, fontsize=11)
+    fig.savefig(path, dpi=120, format="png")
+    plt.close(fig)
+
+
+def plot_margin_cdf(factors: dict[str, np.ndarray], path: str | os.PathLike[str], *, title: str) -> None:
+    """Cumulative distribution of the margin factors λ_i of all RMS vertices (the paper's figure 13)."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7.5, 4.5), constrained_layout=True)
+    styles = {"initial": ("C0", "-"), "single": ("C1", "-"), "multi": ("C2", "--")}
+    for i, (name, lam) in enumerate(factors.items()):
+        x = np.sort(np.asarray(lam))
+        y = np.arange(1, x.size + 1) / x.size
+        colour, ls = styles.get(name, (f"C{i + 3}", "-"))
+        ax.step(x, y, where="post", color=colour, ls=ls, lw=1.6, label=f"{name}: min {x[0]:.2f}, median {np.median(x):.2f}, max {x[-1]:.2f}")
+    ax.axvline(1.0, color="0.4", lw=0.8, ls=":")
+    ax.set_xscale("log")
+    ax.set_xlabel("margin factor λ = a_AMS / a_RMS (log; λ < 1: RMS vertex outside the AMS)")
+    ax.set_ylabel("fraction of RMS vertices")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="lower right")
+    ax.set_title(title, fontsize=11)
+    fig.savefig(path, dpi=120, format="png")
+    plt.close(fig)

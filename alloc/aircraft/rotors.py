@@ -68,11 +68,18 @@ def thrust_directions(plant: Plant, tilts: object = None) -> np.ndarray:
     ndarray, shape (n_rotors, 3)
     """
     t = _tilts(plant, tilts)
-    out = np.empty((plant.n_rotors, 3))
-    for i, (rotor, angle) in enumerate(zip(plant.rotors, t)):
-        k, v = rotor.tilt_axis, rotor.thrust_axis
-        out[i] = v * np.cos(angle) + np.cross(k, v) * np.sin(angle) + k * (k @ v) * (1 - np.cos(angle))
-    return out
+    k = np.array([r.tilt_axis for r in plant.rotors])
+    v = np.array([r.thrust_axis for r in plant.rotors])
+    c, s = np.cos(t)[:, None], np.sin(t)[:, None]
+    return v * c + _cross(k, v) * s + k * np.sum(k * v, axis=1, keepdims=True) * (1 - c)
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross products of (n, 3) arrays (numpy's cross costs more than the arithmetic here)."""
+    return np.stack(
+        [a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1], a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2], a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]],
+        axis=1,
+    )
 
 
 def rotor_forces_moments(plant: Plant, u: object, tilts: object = None) -> tuple[np.ndarray, np.ndarray]:
@@ -131,7 +138,7 @@ def effectiveness_matrix(plant: Plant, tilts: object = None, channels: Sequence[
     positions = np.array([r.position_m for r in plant.rotors])
     spins = np.array([r.spin for r in plant.rotors], dtype=float)
     force = plant.thrust_per_u * a  # per unit u, (n, 3)
-    moment = np.cross(positions, force) - (spins * plant.torque_per_u)[:, None] * a
+    moment = _cross(positions, force) - (spins * plant.torque_per_u)[:, None] * a
     ang = np.linalg.solve(plant.inertia_kg_m2, moment.T)  # (3, n)
     rows = {"n_z": -force[:, 2] / plant.weight_n, "p_dot": ang[0], "q_dot": ang[1], "r_dot": ang[2]}
     return np.array([rows[c] for c in chosen])

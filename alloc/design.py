@@ -1,0 +1,299 @@
+"""Configuration optimization: rotor tilts that maximise the AMS's coverage of the RMS (Zhang et al. 2021, sections 3, 5).
+
+The RMS is computed once (tilting changes the AMS, not the RMS).  For tilts p,
+the margin factor of RMS vertex i (equation 2) is ``λ_i = a_AMS(p, d_i) /
+a_RMS(d_i)`` along its query direction d_i, and the cost (equation 3) is
+``J(p) = Σ_i 1/λ_i``.  The constraint is the condition number of the
+effectiveness matrix with its rows divided by the channel scales of the
+requirements (so it does not depend on units): ``cond(S B(p)) <= c̄``.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import optimize
+
+from .aircraft.plant import Plant
+from .aircraft.rotors import effectiveness_matrix, hover_point
+from .errors import InputError
+from .geometry import zonotope as zt
+from .requirements import Requirements
+from .rms import RMSResult, analyse, margins
+
+__all__ = [
+    "DEFAULT_CONDITION_LIMIT",
+    "TiltParameterisation",
+    "single_variable",
+    "multi_variable",
+    "DesignProblem",
+    "DesignPoint",
+    "optimize_single",
+    "optimize_multi",
+    "sweep",
+    "design_sections",
+]
+
+#: Default limit of cond(S B): the scaled effectiveness may be at most ten times
+#: more effective in its strongest direction than in its weakest; evtol8's
+#: preliminary design (φ = 5°) has 4.4 and the constraint binds near φ = 20°.
+DEFAULT_CONDITION_LIMIT = 10.0
+#: The 3-channel design grid: 48 x 72 = 3,456 query directions (as the paper's RMS vertices).
+DESIGN_N_BETA = (48, 72)
+#: Cost of a design whose AMS does not contain hover (no finite margin exists).
+INFEASIBLE_COST = 1e12
+
+
+@dataclass(frozen=True)
+class TiltParameterisation:
+    """Tilts as a linear map of design variables: ``tilts = pattern @ x`` [rad].
+
+    Attributes
+    ----------
+    pattern : ndarray, shape (n_rotors, n_vars)
+        Each column says which rotors a variable tilts, and with which sign.
+    lower_rad, upper_rad : ndarray, shape (n_vars,)
+        Bounds of the variables [rad].
+    names : tuple of str
+    """
+
+    pattern: np.ndarray
+    lower_rad: np.ndarray
+    upper_rad: np.ndarray
+    names: tuple[str, ...]
+
+    def __post_init__(self) -> None:
+        P = np.asarray(self.pattern, float)
+        if P.ndim != 2 or P.shape[1] < 1:
+            raise InputError(f"pattern must be a (n_rotors, n_vars) matrix; got shape {P.shape}")
+        if self.lower_rad.shape != (P.shape[1],) or self.upper_rad.shape != (P.shape[1],) or np.any(self.lower_rad >= self.upper_rad):
+            raise InputError("bounds must be one (lower < upper) pair per variable")
+        object.__setattr__(self, "pattern", P)
+
+    @property
+    def n_vars(self) -> int:
+        return int(self.pattern.shape[1])
+
+    def tilts(self, x: np.ndarray) -> np.ndarray:
+        """Rotor tilts [rad] for the variables x [rad]."""
+        return self.pattern @ np.asarray(x, float)
+
+
+def single_variable(plant: Plant, bounds_deg: tuple[float, float] = (-10.0, 50.0)) -> TiltParameterisation:
+    """One angle φ with the plant's sign pattern: p = [φ, -φ, φ, -φ, -φ, φ, -φ, φ] for evtol8."""
+    signs = np.sign(plant.tilts_rad)
+    signs[signs == 0] = 1.0
+    return TiltParameterisation(signs[:, None], np.radians([bounds_deg[0]]), np.radians([bounds_deg[1]]), ("phi",))
+
+
+def multi_variable(plant: Plant, bounds_deg: tuple[float, float] = (-10.0, 50.0)) -> TiltParameterisation:
+    """One magnitude per rotor with the plant's sign pattern: p = [φ1, -φ2, φ3, -φ4, -φ5, φ6, -φ7, φ8]."""
+    signs = np.sign(plant.tilts_rad)
+    signs[signs == 0] = 1.0
+    n = plant.n_rotors
+    return TiltParameterisation(
+        np.diag(signs), np.full(n, np.radians(bounds_deg[0])), np.full(n, np.radians(bounds_deg[1])), tuple(f"phi{i + 1}" for i in range(n))
+    )
+
+
+@dataclass(frozen=True)
+class DesignPoint:
+    """A design and its figures of merit (the paper's table 1 columns)."""
+
+    angles_deg: list[float]
+    cost: float
+    condition_number: float
+    failure_percent: float
+    min_margin: float
+    mean_margin: float
+
+    def to_dict(self) -> dict[str, object]:
+        return {
+            "angles_deg": self.angles_deg,
+            "cost": self.cost,
+            "condition_number": self.condition_number,
+            "failure_percent": self.failure_percent,
+            "min_margin": self.min_margin,
+            "mean_margin": self.mean_margin,
+        }
+
+
+@dataclass
+class DesignProblem:
+    """The tilt optimization problem of one plant against one RMS.
+
+    Parameters
+    ----------
+    plant : Plant
+    requirements : Requirements, optional
+        Default: the paper's, in the 3-channel sub-model (n_z, p_dot, r_dot)
+        with 48 x 72 = 3,456 grid directions.
+    condition_limit : float
+        c̄ of ``cond(S B(p)) <= c̄``.
+    extra_constraints : sequence of callables, optional
+        Functions of the tilts [rad] that must be <= 0 at a feasible design.
+    """
+
+    plant: Plant
+    requirements: Requirements | None = None
+    condition_limit: float = DEFAULT_CONDITION_LIMIT
+    extra_constraints: Sequence[Callable[[np.ndarray], float]] = ()
+    rms: RMSResult = field(init=False)
+
+    def __post_init__(self) -> None:
+        if self.requirements is None:
+            self.requirements = Requirements(channels=("n_z", "p_dot", "r_dot"), n_beta=DESIGN_N_BETA)
+        if not self.condition_limit > 1:
+            raise InputError(f"condition_limit must exceed 1; got {self.condition_limit}")
+        req = self.requirements
+        self.rms = analyse(self.plant, req)
+        self.channels = req.channels
+        self.directions = self.rms.directions
+        self.a_required = self.rms.a_required
+        if np.any(self.a_required <= 0):
+            raise InputError("the RMS has a direction with zero requirement; margin factors are undefined there")
+        self._row_scale = 1.0 / np.array([req.scales[c] for c in self.channels])
+        self._half = (self.plant.u_max - self.plant.u_min) / 2.0
+        self._mid = (self.plant.u_max + self.plant.u_min) / 2.0
+        self._origin = hover_point(self.channels)
+
+    # -------------------------------------------------------------- figures
+    def effectiveness(self, tilts: np.ndarray) -> np.ndarray:
+        return effectiveness_matrix(self.plant, tilts, self.channels)
+
+    def condition_number(self, tilts: np.ndarray) -> float:
+        """cond(S B(p)) with S = diag(1 / channel scale)."""
+        return float(np.linalg.cond(self._row_scale[:, None] * self.effectiveness(tilts)))
+
+    def attainable(self, tilts: np.ndarray, directions: np.ndarray | None = None) -> np.ndarray:
+        """a_AMS from hover along every RMS direction (or the given ones); zeros if hover is not attainable."""
+        d = self.directions if directions is None else directions
+        B = self.effectiveness(tilts)
+        facets = zt.zonotope_facets(B * self._half, B @ self._mid - self._origin)
+        if np.min(facets.offsets) < 0:
+            return np.zeros(d.shape[0])
+        scale, _ = zt.ray_scale_hrep(facets.normals, np.maximum(facets.offsets, 0.0), d)
+        return scale
+
+    def margin_factors(self, tilts: np.ndarray) -> np.ndarray:
+        """Equation 2: λ_i = a_AMS(d_i) / a_RMS(d_i)."""
+        return self.attainable(tilts) / self.a_required
+
+    def cost(self, tilts: np.ndarray) -> float:
+        """Equation 3: J = Σ 1/λ_i (``INFEASIBLE_COST`` if hover is not attainable)."""
+        lam = self.margin_factors(tilts)
+        if np.any(lam <= 0):
+            return INFEASIBLE_COST
+        return float(np.sum(1.0 / lam))
+
+    def point(self, tilts: np.ndarray) -> DesignPoint:
+        a = self.attainable(tilts)
+        m = margins(a, self.a_required)
+        return DesignPoint(
+            [float(v) for v in np.degrees(tilts)],
+            self.cost(tilts),
+            self.condition_number(tilts),
+            100.0 * float(np.mean(m < 0)),
+            float(np.min(m)),
+            float(np.mean(m)),
+        )
+
+    def feasible(self, tilts: np.ndarray, *, slack: float = 1e-9) -> bool:
+        return self.condition_number(tilts) <= self.condition_limit * (1 + slack) and all(g(tilts) <= slack for g in self.extra_constraints)
+
+
+def sweep(problem: DesignProblem, param: TiltParameterisation, step_deg: float = 0.1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Dense sweep of a single-variable parameterisation: angles [deg], cost, condition number."""
+    if param.n_vars != 1:
+        raise InputError(f"a sweep needs a single-variable parameterisation; this one has {param.n_vars}")
+    lo, hi = np.degrees(param.lower_rad[0]), np.degrees(param.upper_rad[0])
+    angles = np.linspace(lo, hi, int(round((hi - lo) / step_deg)) + 1)
+    costs = np.array([problem.cost(param.tilts([np.radians(a)])) for a in angles])
+    conds = np.array([problem.condition_number(param.tilts([np.radians(a)])) for a in angles])
+    return angles, costs, conds
+
+
+def _constraints(problem: DesignProblem, param: TiltParameterisation) -> list[optimize.NonlinearConstraint]:
+    cons = [optimize.NonlinearConstraint(lambda x: problem.condition_number(param.tilts(x)), -np.inf, problem.condition_limit)]
+    for g in problem.extra_constraints:
+        cons.append(optimize.NonlinearConstraint(lambda x, g=g: g(param.tilts(x)), -np.inf, 0.0))
+    return cons
+
+
+def _run_de(problem: DesignProblem, param: TiltParameterisation, bounds: optimize.Bounds, *, seed: int, x0, maxiter: int, popsize: int):
+    return optimize.differential_evolution(
+        lambda x: problem.cost(param.tilts(x)),
+        bounds,
+        constraints=_constraints(problem, param),
+        seed=seed,
+        x0=x0,
+        maxiter=maxiter,
+        popsize=popsize,
+        tol=1e-8,
+        polish=True,
+        updating="immediate",
+    )
+
+
+def _optimize(
+    problem: DesignProblem, param: TiltParameterisation, *, seed: int, x0: np.ndarray | None, maxiter: int, popsize: int
+) -> np.ndarray:
+    bounds = optimize.Bounds(param.lower_rad, param.upper_rad)
+    with warnings.catch_warnings():
+        # trust-constr's polish warns when its quasi-Newton update sees a locally linear cost
+        warnings.filterwarnings("ignore", message="delta_grad == 0.0", category=UserWarning)
+        res = _run_de(problem, param, bounds, seed=seed, x0=x0, maxiter=maxiter, popsize=popsize)
+    x = np.clip(res.x, param.lower_rad, param.upper_rad)  # DE's polish may step a hair outside
+    if x0 is not None and problem.feasible(param.tilts(x0)):
+        if not problem.feasible(param.tilts(x)) or problem.cost(param.tilts(x0)) < problem.cost(param.tilts(x)):
+            x = np.asarray(x0, float)
+    return x
+
+
+def optimize_single(problem: DesignProblem, *, seed: int = 0, param: TiltParameterisation | None = None) -> np.ndarray:
+    """Seeded global optimum of the single-variable parameterisation (DE plus a local polish); the tilts [rad]."""
+    param = single_variable(problem.plant) if param is None else param
+    x = _optimize(problem, param, seed=seed, x0=np.radians([5.0]) if param.n_vars == 1 else None, maxiter=200, popsize=20)
+    return param.tilts(x)
+
+
+def optimize_multi(
+    problem: DesignProblem, *, seed: int = 0, start_tilts: np.ndarray | None = None, param: TiltParameterisation | None = None, maxiter: int = 60
+) -> np.ndarray:
+    """Seeded global optimum of the multi-variable parameterisation, started from ``start_tilts`` when given."""
+    param = multi_variable(problem.plant) if param is None else param
+    x0 = None
+    if start_tilts is not None:
+        x0 = np.linalg.lstsq(param.pattern, np.asarray(start_tilts, float), rcond=None)[0]
+        x0 = np.clip(x0, param.lower_rad, param.upper_rad)
+    x = _optimize(problem, param, seed=seed, x0=x0, maxiter=maxiter, popsize=12)
+    return param.tilts(x)
+
+
+def design_sections(problem: DesignProblem, designs: dict[str, np.ndarray], n_angles: int = 360) -> list[dict[str, object]]:
+    """In-plane cross-sections of the RMS and of each design's AMS, for every channel pair.
+
+    Returns one dict per pair with ``pair``, ``directions`` (n, 2), ``a_required``
+    (n,) and ``a_attainable`` {design name: (n,)}.
+    """
+    from .rms import plane_sections
+
+    out = []
+    for sec in plane_sections(problem.rms, n_angles):
+        i, j = (problem.channels.index(c) for c in sec["pair"])
+        d = np.zeros((n_angles, len(problem.channels)))
+        d[:, i], d[:, j] = sec["directions"][:, 0], sec["directions"][:, 1]
+        full = {name: problem.attainable(t, d) for name, t in designs.items()}
+        out.append(
+            {
+                "pair": sec["pair"],
+                "directions": sec["directions"],
+                "a_required": sec["a_disturbance"] + sec["a_maneuver"],
+                "a_attainable": full,
+            }
+        )
+    return out
