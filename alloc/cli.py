@@ -645,8 +645,13 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
         seconds["single"] = clock() - t0
     if args.mode in ("multi", "both"):
         t0 = clock()
-        designs["multi"] = design.optimize_multi(problem, seed=args.seed, start_tilts=designs.get("single"))
+        mirror = design.mirror_symmetric(plant)
+        symmetric = design.optimize_multi(problem, seed=args.seed, param=mirror, start_tilts=[initial] + ([designs["single"]] if "single" in designs else []))
+        seconds["mirror_symmetric"] = clock() - t0
+        t0 = clock()
+        designs["multi"] = design.optimize_multi(problem, seed=args.seed, start_tilts=[symmetric] + ([designs["single"]] if "single" in designs else []))
         seconds["multi"] = clock() - t0
+        data["mirror_symmetric"] = problem.point(symmetric).to_dict() | {"variables": list(mirror.names)}
     points = {name: problem.point(t) for name, t in designs.items()}
     for name, pt in points.items():
         data[name] = pt.to_dict()

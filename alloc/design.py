@@ -30,6 +30,7 @@ __all__ = [
     "TiltParameterisation",
     "single_variable",
     "multi_variable",
+    "mirror_symmetric",
     "DesignProblem",
     "DesignPoint",
     "optimize_single",
@@ -98,6 +99,35 @@ def multi_variable(plant: Plant, bounds_deg: tuple[float, float] = (-10.0, 50.0)
     return TiltParameterisation(
         np.diag(signs), np.full(n, np.radians(bounds_deg[0])), np.full(n, np.radians(bounds_deg[1])), tuple(f"phi{i + 1}" for i in range(n))
     )
+
+
+def mirror_symmetric(plant: Plant, bounds_deg: tuple[float, float] = (-10.0, 50.0)) -> TiltParameterisation:
+    """One magnitude per mirror pair of rotors (y -> -y), with the plant's sign pattern.
+
+    Rotors without a mirror partner keep a variable of their own.  For evtol8:
+    P1/P5, P2/P6, P3/P7, P4/P8 share their magnitudes (4 variables).
+    """
+    signs = np.sign(plant.tilts_rad)
+    signs[signs == 0] = 1.0
+    positions = np.array([r.position_m for r in plant.rotors])
+    columns, names, used = [], [], set()
+    for i in range(plant.n_rotors):
+        if i in used:
+            continue
+        mirrored = positions[i] * [1, -1, 1]
+        partner = [j for j in range(plant.n_rotors) if j != i and j not in used and np.allclose(positions[j], mirrored, atol=1e-9)]
+        col = np.zeros(plant.n_rotors)
+        col[i] = signs[i]
+        used.add(i)
+        label = plant.rotors[i].name
+        if partner:
+            col[partner[0]] = signs[partner[0]]
+            used.add(partner[0])
+            label += "/" + plant.rotors[partner[0]].name
+        columns.append(col)
+        names.append(label)
+    n = len(columns)
+    return TiltParameterisation(np.column_stack(columns), np.full(n, np.radians(bounds_deg[0])), np.full(n, np.radians(bounds_deg[1])), tuple(names))
 
 
 @dataclass(frozen=True)
@@ -262,14 +292,26 @@ def optimize_single(problem: DesignProblem, *, seed: int = 0, param: TiltParamet
 
 
 def optimize_multi(
-    problem: DesignProblem, *, seed: int = 0, start_tilts: np.ndarray | None = None, param: TiltParameterisation | None = None, maxiter: int = 60
+    problem: DesignProblem,
+    *,
+    seed: int = 0,
+    start_tilts: np.ndarray | Sequence[np.ndarray] | None = None,
+    param: TiltParameterisation | None = None,
+    maxiter: int = 150,
 ) -> np.ndarray:
-    """Seeded global optimum of the multi-variable parameterisation, started from ``start_tilts`` when given."""
+    """Seeded global optimum of the multi-variable parameterisation.
+
+    ``start_tilts`` (one tilt vector or several) seeds the population with the
+    best feasible of them, so the result is never worse than any start (e.g.
+    the single-variable and mirror-symmetric optima).
+    """
     param = multi_variable(problem.plant) if param is None else param
     x0 = None
     if start_tilts is not None:
-        x0 = np.linalg.lstsq(param.pattern, np.asarray(start_tilts, float), rcond=None)[0]
-        x0 = np.clip(x0, param.lower_rad, param.upper_rad)
+        starts = [np.asarray(start_tilts, float)] if np.ndim(start_tilts) == 1 else [np.asarray(t, float) for t in start_tilts]
+        candidates = [np.clip(np.linalg.lstsq(param.pattern, t, rcond=None)[0], param.lower_rad, param.upper_rad) for t in starts]
+        feasible = [c for c in candidates if problem.feasible(param.tilts(c))] or candidates
+        x0 = min(feasible, key=lambda c: problem.cost(param.tilts(c)))
     x = _optimize(problem, param, seed=seed, x0=x0, maxiter=maxiter, popsize=12)
     return param.tilts(x)
 

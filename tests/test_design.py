@@ -137,3 +137,16 @@ def test_optimize_command_reports_the_papers_table_columns(tmp_path, capsys):
     for fig in ("optimize_sweep.png", "optimize_sets.png", "optimize_cdf.png"):
         assert (out / fig).stat().st_size > 20_000
     assert "paper (its vehicle)" in capsys.readouterr().out
+
+
+def test_mirror_symmetric_parameterisation_pairs_left_and_right_rotors(problem, single):
+    from alloc.design import mirror_symmetric
+
+    param = mirror_symmetric(EVTOL)
+    assert param.names == ("P1/P5", "P2/P6", "P3/P7", "P4/P8")
+    tilts = param.tilts(np.radians([10.0, 20.0, 30.0, 40.0]))
+    assert_allclose(np.degrees(tilts), [10, -20, 30, -40, -10, 20, -30, 40])
+    sym = optimize_multi(problem, seed=0, param=param, start_tilts=[EVTOL.tilts_rad, single], maxiter=10)
+    assert problem.cost(sym) <= problem.cost(single) * (1 + 1e-12)
+    assert_allclose(np.abs(sym[:4]), np.abs(sym[4:]), rtol=0, atol=0)  # symmetric by construction
+    assert problem.feasible(sym)
