@@ -118,6 +118,8 @@ def _build_parser() -> argparse.ArgumentParser:
     r.add_argument("--directions", choices=("grid", "uniform"), help="n-spherical grid (paper) or uniform on the scaled sphere")
     r.add_argument("--n-uniform", type=int, metavar="N", help="number of uniform directions (default 3456)")
     r.add_argument("--study", choices=("directions", "attitude"), help="run the paper's resolution study instead of one analysis")
+    r.add_argument("--executor", choices=("serial", "process", "dask"), default="process", help="where study rows run (default process)")
+    r.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address (with --executor dask; default: a local cluster)")
     r.add_argument("--out", type=Path, default=Path("rms-out"), metavar="DIR", help="output folder (default rms-out)")
     r.add_argument("--no-figures", action="store_true", help="skip the PNG figure")
     r.add_argument("--quiet", action="store_true", help="no progress bar and no table")
@@ -135,10 +137,53 @@ def _build_parser() -> argparse.ArgumentParser:
     o.add_argument("--n-beta", nargs="+", type=int, metavar="N", help="RMS direction grid (default 48 72 in 3-D: 3,456 directions)")
     o.add_argument("--directions", choices=("grid", "uniform"), help="RMS directions: grid (default) or uniform")
     o.add_argument("--condition-limit", type=float, default=None, metavar="C", help="limit of cond(S B) (default 10)")
+    o.add_argument("--failure-objective", choices=("worst", "mean"), help="add the worst or mean one-rotor-inoperative cost to J")
+    o.add_argument("--failure-weight", type=float, default=1.0, metavar="W", help="weight of the failure term (default 1)")
     o.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the optimizers (default 0)")
+    o.add_argument(
+        "--executor",
+        choices=("serial", "process", "dask"),
+        default="serial",
+        help="where DE populations are evaluated (default serial: one evaluation takes about 0.6 ms, less than shipping it)",
+    )
+    o.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address (with --executor dask)")
     o.add_argument("--out", type=Path, default=Path("optimize-out"), metavar="DIR", help="output folder (default optimize-out)")
     o.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     o.add_argument("--quiet", action="store_true", help="no table")
+
+    fl = sub.add_parser(
+        "failures",
+        help="margins against the RMS for every single (and double) rotor failure, worst first",
+        description="Rotor-failure controllability: for every rotor off (and every pair with --order 2), the AMS with "
+        "origin at hover against the RMS, or 'hover lost' when hover is outside the failed set.",
+    )
+    fl.add_argument("--plant", default=DEFAULT_PLANT, metavar="NAME", help=f"plant file or built-in plant (default {DEFAULT_PLANT})")
+    fl.add_argument("--requirements", type=Path, metavar="FILE", help="requirements TOML (default: the paper's, four channels)")
+    fl.add_argument("--order", type=int, choices=(1, 2), default=1, help="1: single failures; 2: single and double")
+    fl.add_argument("--tilt-deg", type=float, metavar="PHI", help="tilt magnitude with the file's sign pattern (default: the file's tilts)")
+    fl.add_argument("--executor", choices=("serial", "process", "dask"), default="process", help="where the cases run (default process)")
+    fl.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address (with --executor dask; default: a local cluster)")
+    fl.add_argument("--out", type=Path, default=Path("failures-out"), metavar="DIR", help="output folder (default failures-out)")
+    fl.add_argument("--no-figures", action="store_true", help="skip the PNG figure")
+    fl.add_argument("--quiet", action="store_true", help="no table")
+
+    un = sub.add_parser(
+        "uncertainty",
+        help="probabilistic controllability: Monte Carlo of the RMS/AMS margins over the plant's parameter uncertainty",
+        description="Samples the plant file's [uncertainty] (Latin hypercube or scrambled Sobol), recomputes RMS and AMS per "
+        "sample, and reports per direction P(m >= 0) and the metrics' distribution with its Monte Carlo error.",
+    )
+    un.add_argument("--plant", default=DEFAULT_PLANT, metavar="NAME", help=f"plant file or built-in plant (default {DEFAULT_PLANT})")
+    un.add_argument("--requirements", type=Path, metavar="FILE", help="requirements TOML (default: the paper's, four channels)")
+    un.add_argument("--samples", type=int, default=200, metavar="N", help="number of samples (default 200)")
+    un.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the sampler (default 0)")
+    un.add_argument("--sampler", choices=("lhs", "sobol"), default="lhs", help="Latin hypercube (default) or scrambled Sobol")
+    un.add_argument("--executor", choices=("serial", "process", "dask"), default="process", help="where the samples run (default process)")
+    un.add_argument("--workers", type=int, metavar="N", help="workers (default: all cores)")
+    un.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address (with --executor dask; default: a local cluster)")
+    un.add_argument("--out", type=Path, default=Path("uncertainty-out"), metavar="DIR", help="output folder (default uncertainty-out)")
+    un.add_argument("--no-figures", action="store_true", help="skip the PNG figure")
+    un.add_argument("--quiet", action="store_true", help="no progress bar and no table")
 
     am = sub.add_parser("ams", help="attainable moment set of a plant's rotors at hover", description="B, facets and the extent of the hover AMS along each channel.")
     am.add_argument("--plant", default=DEFAULT_PLANT, metavar="NAME", help=f"plant file or built-in plant (default {DEFAULT_PLANT})")
@@ -496,15 +541,18 @@ def _cmd_rms(args: argparse.Namespace) -> int:
                 else [tuple(max(1, c // 2) for c in req.beta_counts), req.beta_counts, tuple(2 * c for c in req.beta_counts), tuple(4 * c for c in req.beta_counts)]
             )
             levels = counts if args.study == "directions" else [2, 5, 10, 20, 40, 80]
+            from .executor import make_executor
+
             bar = _progress_bar(len(levels), args.quiet)
             tick = None if bar is None else bar.update
             try:
-                if args.study == "directions":
-                    rows_res = [(" x ".join(map(str, c)), res) for c, res in rms.direction_study(plant, req, counts, progress=tick)]
-                    paper = {" x ".join(map(str, c)): (mean, mn, fail) for c, mean, mn, fail in rms.PAPER_TABLE_DIRECTIONS}
-                else:
-                    rows_res = [(f"{n} x {n}", res) for n, res in rms.attitude_study(plant, req, levels, progress=tick)]
-                    paper = {f"{n} x {n}": (mean, mn, fail) for n, mean, mn, fail in rms.PAPER_TABLE_ATTITUDE}
+                with make_executor(args.executor, scheduler=args.scheduler) as ex:
+                    if args.study == "directions":
+                        rows_res = [(" x ".join(map(str, c)), res) for c, res in rms.direction_study(plant, req, counts, executor=ex, progress=tick)]
+                        paper = {" x ".join(map(str, c)): (mean, mn, fail) for c, mean, mn, fail in rms.PAPER_TABLE_DIRECTIONS}
+                    else:
+                        rows_res = [(f"{n} x {n}", res) for n, res in rms.attitude_study(plant, req, levels, executor=ex, progress=tick)]
+                        paper = {f"{n} x {n}": (mean, mn, fail) for n, mean, mn, fail in rms.PAPER_TABLE_ATTITUDE}
             finally:
                 if bar is not None:
                     bar.close()
@@ -623,15 +671,16 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
     clock = time.perf_counter
     seconds: dict[str, float] = {}
     t0 = clock()
-    problem = design.DesignProblem(plant, req, condition_limit=limit)
+    problem = design.DesignProblem(plant, req, condition_limit=limit, failure_objective=args.failure_objective, failure_weight=args.failure_weight)
     seconds["rms"] = clock() - t0
     initial = plant.tilts_rad
     t0 = clock()
-    for _ in range(200):
+    for _ in range(50):
         problem.cost(initial)
-    seconds["one_cost_evaluation"] = (clock() - t0) / 200
+    seconds["one_cost_evaluation"] = (clock() - t0) / 50
     designs = {"initial": initial}
     data: dict[str, object] = {"plant": plant.name, "channels": list(channels), "n_rms_directions": int(problem.directions.shape[0]),
+                               "failure_objective": args.failure_objective, "failure_weight": args.failure_weight,
                                "direction_kind": req.directions, "condition_limit": limit, "seed": args.seed,
                                "requirements": req.to_dict()}
     single_param = design.single_variable(plant)
@@ -639,19 +688,24 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
     angles, costs, conds = design.sweep(problem, single_param)
     seconds["sweep"] = clock() - t0
     data |= {"sweep_deg": angles, "sweep_cost": costs, "sweep_condition": conds}
-    if args.mode in ("single", "both"):
-        t0 = clock()
-        designs["single"] = design.optimize_single(problem, seed=args.seed)
-        seconds["single"] = clock() - t0
-    if args.mode in ("multi", "both"):
-        t0 = clock()
-        mirror = design.mirror_symmetric(plant)
-        symmetric = design.optimize_multi(problem, seed=args.seed, param=mirror, start_tilts=[initial] + ([designs["single"]] if "single" in designs else []))
-        seconds["mirror_symmetric"] = clock() - t0
-        t0 = clock()
-        designs["multi"] = design.optimize_multi(problem, seed=args.seed, start_tilts=[symmetric] + ([designs["single"]] if "single" in designs else []))
-        seconds["multi"] = clock() - t0
-        data["mirror_symmetric"] = problem.point(symmetric).to_dict() | {"variables": list(mirror.names)}
+    from .executor import make_executor
+
+    with make_executor(args.executor, scheduler=args.scheduler) as ex:
+        pool = None if ex.kind == "serial" else ex
+        if args.mode in ("single", "both"):
+            t0 = clock()
+            designs["single"] = design.optimize_single(problem, seed=args.seed, executor=pool)
+            seconds["single"] = clock() - t0
+        if args.mode in ("multi", "both"):
+            t0 = clock()
+            mirror = design.mirror_symmetric(plant)
+            starts = [initial] + ([designs["single"]] if "single" in designs else [])
+            symmetric = design.optimize_multi(problem, seed=args.seed, param=mirror, start_tilts=starts, executor=pool)
+            seconds["mirror_symmetric"] = clock() - t0
+            t0 = clock()
+            designs["multi"] = design.optimize_multi(problem, seed=args.seed, start_tilts=[symmetric] + starts[1:], executor=pool)
+            seconds["multi"] = clock() - t0
+            data["mirror_symmetric"] = problem.point(symmetric).to_dict() | {"variables": list(mirror.names)}
     points = {name: problem.point(t) for name, t in designs.items()}
     for name, pt in points.items():
         data[name] = pt.to_dict()
@@ -686,6 +740,109 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
         print(f"plant {plant.name}, {problem.directions.shape[0]:,} RMS directions ({req.directions}), cond(S B) <= {limit:g}, seed {args.seed}")
         print(_table_text(rows, ["design", "angles [deg]", "cost J", "cond", "min(m)", "mean(m)", "failure", "paper (its vehicle)"]))
         print("seconds: " + ", ".join(f"{k} {v:.4g}" for k, v in seconds.items()))
+        print(f"wrote {', '.join(str(p) for p in written)}")
+    return 0
+
+
+def _cmd_failures(args: argparse.Namespace) -> int:
+    from .aircraft import load_plant
+    from .executor import make_executor
+    from .failures import analyse_failures
+    from .io import AtomicWriter
+    from .requirements import Requirements, load_requirements
+
+    plant = load_plant(args.plant)
+    req = Requirements() if args.requirements is None else load_requirements(args.requirements)
+    tilts = None if args.tilt_deg is None else np.sign(plant.tilts_rad) * np.radians(args.tilt_deg)
+    writer = AtomicWriter(args.out)
+    with make_executor(args.executor, scheduler=args.scheduler) as ex:
+        nominal, cases = analyse_failures(plant, req, order=args.order, tilts=tilts, executor=ex)
+    nominal_row = {"case": "nominal", "rotors": [], "kind": "none", "hover_possible": True, "hover_violation": 0.0,
+                   "mean_margin": nominal.mean_margin, "min_margin": nominal.min_margin, "failure_percent": nominal.failure_percent}
+    rows = [nominal_row] + [c.summary() for c in cases]
+    try:
+        writer.write_text("failures.json", _dumps({"plant": plant.name, "order": args.order, "channels": list(nominal.channels),
+                                                   "n_directions": nominal.n_directions, "requirements": req.to_dict(), "cases": rows}))
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(["case", "hover_possible", "hover_violation", "mean_margin", "min_margin", "failure_percent"])
+        for r in rows:
+            w.writerow([r["case"], r["hover_possible"], repr(r["hover_violation"]), repr(r["mean_margin"]), repr(r["min_margin"]), repr(r["failure_percent"])])
+        writer.write_text("failures.csv", buf.getvalue())
+        if not args.no_figures:
+            from . import plots
+
+            plots.plot_failure_cases(rows, writer.path("failures.png"),
+                                     title=f"{plant.name}: rotor failures against the RMS ({', '.join(nominal.channels)}), worst first")
+    except BaseException:
+        writer.abort()
+        raise
+    written = writer.commit()
+    if not args.quiet:
+        table = [[r["case"], "yes" if r["hover_possible"] else f"LOST by {r['hover_violation']:.3g}",
+                  f"{r['mean_margin']:.3f}" if r["hover_possible"] else "-", f"{r['min_margin']:.3f}" if r["hover_possible"] else "-",
+                  f"{r['failure_percent']:.2f} %"] for r in rows]
+        print(f"plant {plant.name}, {len(cases)} failure cases (order {args.order}), {nominal.n_directions:,} directions, channels {', '.join(nominal.channels)}")
+        print(_table_text(table, ["case", "hover", "mean(m)", "min(m)", "failure"]))
+        print(f"wrote {', '.join(str(p) for p in written)}")
+    return 0
+
+
+def _cmd_uncertainty(args: argparse.Namespace) -> int:
+    import time
+
+    from .aircraft import load_plant
+    from .executor import make_executor
+    from .io import AtomicWriter
+    from .requirements import Requirements, load_requirements
+    from .uncertainty import analyse_uncertainty
+
+    plant = load_plant(args.plant)
+    req = Requirements() if args.requirements is None else load_requirements(args.requirements)
+    if args.samples < 1:
+        raise AllocError(f"--samples must be a positive number; got {args.samples}")
+    writer = AtomicWriter(args.out)
+    bar = _progress_bar(args.samples, args.quiet)
+    t0 = time.perf_counter()
+    try:
+        with make_executor(args.executor, workers=args.workers, scheduler=args.scheduler) as ex:
+            res = analyse_uncertainty(plant, req, n_samples=args.samples, seed=args.seed, sampler=args.sampler, executor=ex,
+                                      progress=None if bar is None else bar.update)
+            kind, workers = ex.kind, ex.workers
+    finally:
+        if bar is not None:
+            bar.close()
+    elapsed = time.perf_counter() - t0
+    summary = res.summary() | {"plant": plant.name, "uncertain_parameters": sorted(plant.uncertainty), "executor": kind,
+                               "workers": workers, "seconds": elapsed, "requirements": req.to_dict(), "n_directions": int(res.directions.shape[0])}
+    try:
+        writer.write_text("uncertainty.json", _dumps(summary))
+        with open(writer.path("uncertainty.npz"), "wb") as fh:
+            np.savez_compressed(fh, margins=res.margins, probability=res.probability, probability_error=res.probability_error,
+                                directions=res.directions)
+        if not args.no_figures:
+            from . import plots
+
+            plots.plot_uncertainty(
+                {"P(controllable)": res.convergence("controllable"), "mean failure %": res.convergence("failure_percent"),
+                 "mean of min(m)": res.convergence("min_margin")},
+                res.probability, writer.path("uncertainty.png"),
+                title=f"{plant.name}: {res.n_samples} {args.sampler} samples of {', '.join(sorted(plant.uncertainty)) or 'no parameters'}",
+            )
+    except BaseException:
+        writer.abort()
+        raise
+    written = writer.commit()
+    if not args.quiet:
+        rows = []
+        for name in ("mean_margin", "min_margin", "failure_percent", "controllable"):
+            m = summary[name]
+            q = m["quantiles_5_50_95"]
+            rows.append([name, f"{m['mean']:.4g}", f"{m['mc_standard_error']:.2g}", f"{q[0]:.4g}", f"{q[1]:.4g}", f"{q[2]:.4g}"])
+        print(f"plant {plant.name}, {res.n_samples} samples ({args.sampler}, seed {args.seed}), {kind} executor with {workers} worker(s), {elapsed:.2f} s")
+        print(_table_text(rows, ["metric", "mean", "MC std err", "5 %", "50 %", "95 %"]))
+        print(f"directions with P(m >= 0) < 1: {summary['directions_with_probability_below_1']} of {summary['n_directions']}; "
+              f"lowest P = {summary['min_direction_probability']:.3f}")
         print(f"wrote {', '.join(str(p) for p in written)}")
     return 0
 
@@ -730,6 +887,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         "ams": _cmd_ams,
         "rms": _cmd_rms,
         "optimize": _cmd_optimize,
+        "failures": _cmd_failures,
+        "uncertainty": _cmd_uncertainty,
     }
     try:
         return commands[args.command](args)

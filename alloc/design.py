@@ -132,7 +132,8 @@ def mirror_symmetric(plant: Plant, bounds_deg: tuple[float, float] = (-10.0, 50.
 
 @dataclass(frozen=True)
 class DesignPoint:
-    """A design and its figures of merit (the paper's table 1 columns)."""
+    """A design and its figures of merit: the paper's table 1 columns (``cost`` is the nominal J),
+    and the worst and mean J over the one-rotor-inoperative cases."""
 
     angles_deg: list[float]
     cost: float
@@ -140,6 +141,8 @@ class DesignPoint:
     failure_percent: float
     min_margin: float
     mean_margin: float
+    oei_worst_cost: float = float("nan")
+    oei_mean_cost: float = float("nan")
 
     def to_dict(self) -> dict[str, object]:
         return {
@@ -149,6 +152,8 @@ class DesignPoint:
             "failure_percent": self.failure_percent,
             "min_margin": self.min_margin,
             "mean_margin": self.mean_margin,
+            "oei_worst_cost": self.oei_worst_cost,
+            "oei_mean_cost": self.oei_mean_cost,
         }
 
 
@@ -172,6 +177,8 @@ class DesignProblem:
     requirements: Requirements | None = None
     condition_limit: float = DEFAULT_CONDITION_LIMIT
     extra_constraints: Sequence[Callable[[np.ndarray], float]] = ()
+    failure_objective: str | None = None
+    failure_weight: float = 1.0
     rms: RMSResult = field(init=False)
 
     def __post_init__(self) -> None:
@@ -187,9 +194,15 @@ class DesignProblem:
         if np.any(self.a_required <= 0):
             raise InputError("the RMS has a direction with zero requirement; margin factors are undefined there")
         self._row_scale = 1.0 / np.array([req.scales[c] for c in self.channels])
-        self._half = (self.plant.u_max - self.plant.u_min) / 2.0
-        self._mid = (self.plant.u_max + self.plant.u_min) / 2.0
         self._origin = hover_point(self.channels)
+        if self.failure_objective not in (None, "worst", "mean"):
+            raise InputError(f"failure_objective must be None, 'worst' or 'mean'; got {self.failure_objective!r}")
+        if not self.failure_weight >= 0:
+            raise InputError(f"failure_weight must be non-negative; got {self.failure_weight}")
+        from .failures import failed_limits, failure_combinations
+
+        self.failure_cases = failure_combinations(self.plant, 1) if self.failure_objective else []
+        self._failure_limits = [failed_limits(self.plant, f) for f in self.failure_cases]
 
     # -------------------------------------------------------------- figures
     def effectiveness(self, tilts: np.ndarray) -> np.ndarray:
@@ -199,11 +212,17 @@ class DesignProblem:
         """cond(S B(p)) with S = diag(1 / channel scale)."""
         return float(np.linalg.cond(self._row_scale[:, None] * self.effectiveness(tilts)))
 
-    def attainable(self, tilts: np.ndarray, directions: np.ndarray | None = None) -> np.ndarray:
-        """a_AMS from hover along every RMS direction (or the given ones); zeros if hover is not attainable."""
+    def attainable(
+        self, tilts: np.ndarray, directions: np.ndarray | None = None, limits: tuple[np.ndarray, np.ndarray] | None = None
+    ) -> np.ndarray:
+        """a_AMS from hover along every RMS direction (or the given ones); zeros if hover is not attainable.
+
+        ``limits`` = (u_min, u_max) replaces the plant's input limits (a failure case).
+        """
         d = self.directions if directions is None else directions
+        u_min, u_max = (self.plant.u_min, self.plant.u_max) if limits is None else limits
         B = self.effectiveness(tilts)
-        facets = zt.zonotope_facets(B * self._half, B @ self._mid - self._origin)
+        facets = zt.zonotope_facets(B * ((u_max - u_min) / 2.0), B @ ((u_max + u_min) / 2.0) - self._origin)
         if np.min(facets.offsets) < 0:
             return np.zeros(d.shape[0])
         scale, _ = zt.ray_scale_hrep(facets.normals, np.maximum(facets.offsets, 0.0), d)
@@ -213,23 +232,45 @@ class DesignProblem:
         """Equation 2: λ_i = a_AMS(d_i) / a_RMS(d_i)."""
         return self.attainable(tilts) / self.a_required
 
-    def cost(self, tilts: np.ndarray) -> float:
+    def nominal_cost(self, tilts: np.ndarray, limits: tuple[np.ndarray, np.ndarray] | None = None) -> float:
         """Equation 3: J = Σ 1/λ_i (``INFEASIBLE_COST`` if hover is not attainable)."""
-        lam = self.margin_factors(tilts)
-        if np.any(lam <= 0):
+        a = self.attainable(tilts, None, limits)
+        if np.any(a <= 0):
             return INFEASIBLE_COST
-        return float(np.sum(1.0 / lam))
+        return float(np.sum(self.a_required / a))
+
+    def failure_costs(self, tilts: np.ndarray) -> np.ndarray:
+        """J of every one-rotor-inoperative case, shape (n_rotors,)."""
+        cases = self._failure_limits
+        if not cases:
+            from .failures import failed_limits, failure_combinations
+
+            cases = [failed_limits(self.plant, f) for f in failure_combinations(self.plant, 1)]
+        return np.array([self.nominal_cost(tilts, lim) for lim in cases])
+
+    def cost(self, tilts: np.ndarray) -> float:
+        """The objective: J, plus ``failure_weight`` times the worst or mean one-rotor-inoperative J if selected."""
+        j = self.nominal_cost(tilts)
+        if not self.failure_objective:
+            return j
+        jf = self.failure_costs(tilts)
+        agg = float(np.max(jf)) if self.failure_objective == "worst" else float(np.mean(jf))
+        return j + self.failure_weight * agg
 
     def point(self, tilts: np.ndarray) -> DesignPoint:
+        """The design's figures: nominal J (eq. 3), cond(S B), margins, and the one-rotor-inoperative costs."""
+        jf = self.failure_costs(tilts)
         a = self.attainable(tilts)
         m = margins(a, self.a_required)
         return DesignPoint(
             [float(v) for v in np.degrees(tilts)],
-            self.cost(tilts),
+            self.nominal_cost(tilts),
             self.condition_number(tilts),
             100.0 * float(np.mean(m < 0)),
             float(np.min(m)),
             float(np.mean(m)),
+            float(np.max(jf)),
+            float(np.mean(jf)),
         )
 
     def feasible(self, tilts: np.ndarray, *, slack: float = 1e-9) -> bool:
@@ -254,9 +295,23 @@ def _constraints(problem: DesignProblem, param: TiltParameterisation) -> list[op
     return cons
 
 
-def _run_de(problem: DesignProblem, param: TiltParameterisation, bounds: optimize.Bounds, *, seed: int, x0, maxiter: int, popsize: int):
+class _Objective:
+    """J of the design variables x (a picklable callable, so populations can go to an executor)."""
+
+    def __init__(self, problem: DesignProblem, param: TiltParameterisation) -> None:
+        self.problem = problem
+        self.param = param
+
+    def __call__(self, x: np.ndarray) -> float:
+        return self.problem.cost(self.param.tilts(x))
+
+
+def _run_de(problem: DesignProblem, param: TiltParameterisation, bounds: optimize.Bounds, *, seed: int, x0, maxiter: int, popsize: int, executor: object = None):
+    # Whole generations are evaluated at once ("deferred"), so a serial run and a run whose
+    # populations go through an executor give the same result for a seed.
+    workers = 1 if executor is None else (lambda fn, xs: executor.map(fn, list(xs)))
     return optimize.differential_evolution(
-        lambda x: problem.cost(param.tilts(x)),
+        _Objective(problem, param),
         bounds,
         constraints=_constraints(problem, param),
         seed=seed,
@@ -265,18 +320,19 @@ def _run_de(problem: DesignProblem, param: TiltParameterisation, bounds: optimiz
         popsize=popsize,
         tol=1e-8,
         polish=True,
-        updating="immediate",
+        updating="deferred",
+        workers=workers,
     )
 
 
 def _optimize(
-    problem: DesignProblem, param: TiltParameterisation, *, seed: int, x0: np.ndarray | None, maxiter: int, popsize: int
+    problem: DesignProblem, param: TiltParameterisation, *, seed: int, x0: np.ndarray | None, maxiter: int, popsize: int, executor: object = None
 ) -> np.ndarray:
     bounds = optimize.Bounds(param.lower_rad, param.upper_rad)
     with warnings.catch_warnings():
         # trust-constr's polish warns when its quasi-Newton update sees a locally linear cost
         warnings.filterwarnings("ignore", message="delta_grad == 0.0", category=UserWarning)
-        res = _run_de(problem, param, bounds, seed=seed, x0=x0, maxiter=maxiter, popsize=popsize)
+        res = _run_de(problem, param, bounds, seed=seed, x0=x0, maxiter=maxiter, popsize=popsize, executor=executor)
     x = np.clip(res.x, param.lower_rad, param.upper_rad)  # DE's polish may step a hair outside
     if x0 is not None and problem.feasible(param.tilts(x0)):
         if not problem.feasible(param.tilts(x)) or problem.cost(param.tilts(x0)) < problem.cost(param.tilts(x)):
@@ -284,10 +340,16 @@ def _optimize(
     return x
 
 
-def optimize_single(problem: DesignProblem, *, seed: int = 0, param: TiltParameterisation | None = None) -> np.ndarray:
-    """Seeded global optimum of the single-variable parameterisation (DE plus a local polish); the tilts [rad]."""
+def optimize_single(
+    problem: DesignProblem, *, seed: int = 0, param: TiltParameterisation | None = None, executor: object = None
+) -> np.ndarray:
+    """Seeded global optimum of the single-variable parameterisation (DE plus a local polish); the tilts [rad].
+
+    ``executor`` (from :func:`alloc.executor.make_executor`) evaluates each DE population.
+    """
     param = single_variable(problem.plant) if param is None else param
-    x = _optimize(problem, param, seed=seed, x0=np.radians([5.0]) if param.n_vars == 1 else None, maxiter=200, popsize=20)
+    x0 = np.radians([5.0]) if param.n_vars == 1 else None
+    x = _optimize(problem, param, seed=seed, x0=x0, maxiter=200, popsize=20, executor=executor)
     return param.tilts(x)
 
 
@@ -298,6 +360,7 @@ def optimize_multi(
     start_tilts: np.ndarray | Sequence[np.ndarray] | None = None,
     param: TiltParameterisation | None = None,
     maxiter: int = 150,
+    executor: object = None,
 ) -> np.ndarray:
     """Seeded global optimum of the multi-variable parameterisation.
 
@@ -312,7 +375,7 @@ def optimize_multi(
         candidates = [np.clip(np.linalg.lstsq(param.pattern, t, rcond=None)[0], param.lower_rad, param.upper_rad) for t in starts]
         feasible = [c for c in candidates if problem.feasible(param.tilts(c))] or candidates
         x0 = min(feasible, key=lambda c: problem.cost(param.tilts(c)))
-    x = _optimize(problem, param, seed=seed, x0=x0, maxiter=maxiter, popsize=12)
+    x = _optimize(problem, param, seed=seed, x0=x0, maxiter=maxiter, popsize=12, executor=executor)
     return param.tilts(x)
 
 

@@ -308,3 +308,76 @@ def plot_margin_cdf(factors: dict[str, np.ndarray], path: str | os.PathLike[str]
     ax.set_title(title, fontsize=11)
     fig.savefig(path, dpi=120, format="png")
     plt.close(fig)
+
+
+def plot_failure_cases(rows: list[dict[str, object]], path: str | os.PathLike[str], *, title: str) -> None:
+    """Margin metrics of every failure case, worst first: min(m) and mean(m) bars, failure % beside.
+
+    ``rows`` are :meth:`alloc.failures.FailureCase.summary` dicts (plus a ``nominal`` first row).
+    Cases where hover is lost are drawn as full-length red bars labelled so.
+    """
+    plt = _pyplot()
+    n = len(rows)
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11, 0.32 * n + 1.6), sharey=True, constrained_layout=True, gridspec_kw={"width_ratios": [2, 1]})
+    y = np.arange(n)
+    labels = [str(r["case"]) for r in rows]
+    lost = np.array([not r["hover_possible"] for r in rows])
+    mins = np.array([r["min_margin"] if r["hover_possible"] else np.nan for r in rows], dtype=float)
+    means = np.array([r["mean_margin"] if r["hover_possible"] else np.nan for r in rows], dtype=float)
+    lo = max(-1.0, float(np.nanmin(mins)) if np.any(np.isfinite(mins)) else -1.0)
+    clipped = np.clip(mins, lo, None)
+    ax.barh(y - 0.2, clipped, height=0.38, color=np.where(mins < 0, "tab:red", "tab:blue"), label="min(m)")
+    ax.barh(y + 0.2, np.clip(means, lo, None), height=0.38, color="tab:gray", alpha=0.7, label="mean(m)")
+    for i in np.flatnonzero(mins < lo):
+        ax.text(lo, y[i] - 0.2, f" {mins[i]:.3g}", va="center", fontsize=7, color="white")
+    for i in np.flatnonzero(lost):
+        ax.barh(y[i], lo, height=0.8, color="tab:red", alpha=0.35)
+        ax.text(lo / 2, y[i], "hover lost", va="center", ha="center", fontsize=8)
+    ax.axvline(0, color="k", lw=0.8)
+    ax.set_yticks(y, labels, fontsize=8)
+    ax.invert_yaxis()
+    ax.set_xlabel(f"margin m = (a_AMS − a_RMS)/a_AMS (clipped at {lo:.2g})")
+    ax.legend(fontsize=8, loc="lower right")
+    ax.grid(alpha=0.3, axis="x")
+    ax2.barh(y, [r["failure_percent"] for r in rows], color="tab:orange")
+    ax2.set_xlabel("directions with m < 0 [%]")
+    ax2.set_xlim(0, 100)
+    ax2.grid(alpha=0.3, axis="x")
+    fig.suptitle(title, fontsize=11)
+    fig.savefig(path, dpi=120, format="png")
+    plt.close(fig)
+
+
+def plot_uncertainty(
+    convergence: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]],
+    probability: np.ndarray,
+    path: str | os.PathLike[str],
+    *,
+    title: str,
+) -> None:
+    """Monte Carlo convergence of the metrics (running mean ± 2 standard errors) and the per-direction probabilities.
+
+    ``convergence`` maps a metric label to (N, running mean, standard error).
+    """
+    plt = _pyplot()
+    k = len(convergence)
+    fig, axes = plt.subplots(1, k + 1, figsize=(4.4 * (k + 1), 3.9), constrained_layout=True)
+    for ax, (label, (n, mean, se)) in zip(axes, convergence.items()):
+        ax.plot(n, mean, color="C0", lw=1.4)
+        ax.fill_between(n, mean - 2 * se, mean + 2 * se, color="C0", alpha=0.25, lw=0, label="± 2 standard errors")
+        ax.set_xscale("log")
+        ax.set_xlabel("samples N")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=8)
+    ax = axes[-1]
+    p = np.asarray(probability)
+    ax.hist(p, bins=np.linspace(0, 1, 41), color="C2")
+    ax.set_yscale("log")
+    ax.set_xlabel("P(m ≥ 0) per query direction")
+    ax.set_ylabel("directions")
+    ax.grid(alpha=0.3)
+    ax.set_title(f"{np.count_nonzero(p < 1)} of {p.size} directions below 1", fontsize=9)
+    fig.suptitle(title, fontsize=11)
+    fig.savefig(path, dpi=120, format="png")
+    plt.close(fig)

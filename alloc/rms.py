@@ -326,21 +326,35 @@ def analyse(
     return RMSResult(req.channels, directions, req.directions, a_d, a_m, a_r, a_a, margins(a_a, a_r), dist, ams, req, seconds)
 
 
+def _study_level(task: tuple[Plant, Requirements, DisturbanceSet | None]) -> RMSResult:
+    """One row of a study (module level, so executors can ship it to workers)."""
+    plant, req, dist = task
+    return analyse(plant, req, disturbance=dist)
+
+
+def _run_levels(tasks: list, executor: object, progress: Callable[[int], None] | None) -> list[RMSResult]:
+    if executor is None:
+        out = []
+        for task in tasks:
+            out.append(_study_level(task))
+            if progress is not None:
+                progress(1)
+        return out
+    return executor.map(_study_level, tasks, progress=progress)
+
+
 def direction_study(
     plant: Plant,
     req: Requirements,
     counts: Sequence[Sequence[int]] = ((6, 6, 12), (12, 12, 24), (24, 24, 48), (48, 48, 96)),
     *,
+    executor: object = None,
     progress: Callable[[int], None] | None = None,
 ) -> list[tuple[tuple[int, ...], RMSResult]]:
-    """Table 1: the same disturbance set, query grids of growing resolution."""
+    """Table 1: the same disturbance set, query grids of growing resolution (rows through ``executor``)."""
     dist = disturbance_points(plant, req)
-    out = []
-    for c in counts:
-        out.append((tuple(c), analyse(plant, req.with_(directions="grid", n_beta=tuple(c)), disturbance=dist)))
-        if progress is not None:
-            progress(1)
-    return out
+    tasks = [(plant, req.with_(directions="grid", n_beta=tuple(c)), dist) for c in counts]
+    return [(tuple(c), r) for c, r in zip(counts, _run_levels(tasks, executor, progress))]
 
 
 def attitude_study(
@@ -348,15 +362,12 @@ def attitude_study(
     req: Requirements,
     counts: Sequence[int] = (2, 5, 10, 20, 40, 80),
     *,
+    executor: object = None,
     progress: Callable[[int], None] | None = None,
 ) -> list[tuple[int, RMSResult]]:
-    """Table 2: the same query directions, attitude grids n_Φ = n_Θ of growing resolution."""
-    out = []
-    for n in counts:
-        out.append((int(n), analyse(plant, req.with_(n_phi=int(n), n_theta=int(n)))))
-        if progress is not None:
-            progress(1)
-    return out
+    """Table 2: the same query directions, attitude grids n_Φ = n_Θ of growing resolution (rows through ``executor``)."""
+    tasks = [(plant, req.with_(n_phi=int(n), n_theta=int(n)), None) for n in counts]
+    return [(int(n), r) for n, r in zip(counts, _run_levels(tasks, executor, progress))]
 
 
 def plane_sections(result: RMSResult, n_angles: int = 360) -> list[dict[str, object]]:

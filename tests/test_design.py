@@ -128,7 +128,7 @@ def test_optimize_command_reports_the_papers_table_columns(tmp_path, capsys):
     assert main(["optimize", "--mode", "single", "--out", str(out)]) == 0
     data = json.loads((out / "optimize.json").read_text())
     for key in ("initial", "single"):
-        assert set(data[key]) == {"angles_deg", "cost", "condition_number", "failure_percent", "min_margin", "mean_margin"}
+        assert set(data[key]) >= {"angles_deg", "cost", "condition_number", "failure_percent", "min_margin", "mean_margin", "oei_worst_cost"}
     assert data["condition_limit"] == DEFAULT_CONDITION_LIMIT
     assert len(data["sweep_deg"]) == len(data["sweep_cost"]) == len(data["sweep_condition"]) == 601
     problem = DesignProblem(EVTOL)
@@ -150,3 +150,15 @@ def test_mirror_symmetric_parameterisation_pairs_left_and_right_rotors(problem, 
     assert problem.cost(sym) <= problem.cost(single) * (1 + 1e-12)
     assert_allclose(np.abs(sym[:4]), np.abs(sym[4:]), rtol=0, atol=0)  # symmetric by construction
     assert problem.feasible(sym)
+
+
+def test_failure_aware_objective(problem, single):
+    """cost = J + w * worst one-rotor-inoperative J; its optimum is no worse on that objective than the nominal one."""
+    aware = DesignProblem(EVTOL, failure_objective="worst")
+    t = optimize_single(aware, seed=0)
+    jf = aware.failure_costs(single)
+    assert aware.cost(single) == pytest.approx(problem.cost(single) + np.max(jf), rel=1e-12)
+    assert aware.cost(t) <= aware.cost(single) * (1 + 1e-9)
+    assert np.max(aware.failure_costs(t)) <= np.max(jf) * (1 + 1e-9) or aware.nominal_cost(t) < problem.cost(single)
+    with pytest.raises(InputError, match=r"failure_objective must be None, 'worst' or 'mean'"):
+        DesignProblem(EVTOL, failure_objective="max")

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -113,6 +113,10 @@ class Plant:
     aero : Aero or None
     source : str
         The file it was read from.
+    uncertainty : dict
+        Uncertain parameters (``[uncertainty]`` of the file): name to
+        ``{"distribution": "uniform", "low", "high"}`` or ``{"distribution":
+        "normal", "mean", "std"}`` (arrays); empty for a sample-free plant.
     """
 
     name: str
@@ -128,6 +132,7 @@ class Plant:
     rotors: tuple[Rotor, ...]
     aero: Aero | None
     source: str = ""
+    uncertainty: dict = field(default_factory=dict)
 
     @property
     def n_rotors(self) -> int:
@@ -375,7 +380,47 @@ def load_plant(name_or_path: str | os.PathLike[str]) -> Plant:
     if len(set(names)) != len(names):
         raise top.error("rotors", f"names must be unique; got {names}")
     aero = _aero(top.sub("aero", required=False))
+    uncertainty = _uncertainty(top.sub("uncertainty", required=False))
     top.finish()
     return Plant(
-        name, mass_kg, g, rho, inertia, diameter, c_t, c_n, w_min, w_max, tuple(rotors), aero, source
+        name, mass_kg, g, rho, inertia, diameter, c_t, c_n, w_min, w_max, tuple(rotors), aero, source, uncertainty
     )
+
+
+#: Uncertain parameters a plant file may declare, with the length of each (1: scalar).
+UNCERTAIN_PARAMETERS = {
+    "mass_kg": 1,
+    "cg_offset_m": 3,
+    "inertia_scale": 1,
+    "thrust_coefficient": 1,
+    "torque_coefficient": 1,
+    "aero_scale": 1,
+}
+
+
+def _uncertainty(r: _Reader | None) -> dict[str, dict[str, object]]:
+    """``[uncertainty]``: parameter = {distribution = "uniform", low, high} or {distribution = "normal", mean, std}."""
+    if r is None:
+        return {}
+    out: dict[str, dict[str, object]] = {}
+    for name in list(r.table):
+        if name not in UNCERTAIN_PARAMETERS:
+            raise r.error(name, f"is not an uncertain parameter alloc knows (known: {', '.join(UNCERTAIN_PARAMETERS)})")
+        entry = r.sub(name)
+        dist = entry.get("distribution")
+        size = UNCERTAIN_PARAMETERS[name]
+        read = (lambda key, **kw: entry.number(key, **kw)) if size == 1 else (lambda key, **kw: entry.vector(key, size))
+        if dist == "uniform":
+            low, high = np.atleast_1d(read("low")), np.atleast_1d(read("high"))
+            if np.any(low > high):
+                raise entry.error("low", f"must not exceed high; got {low.tolist()} > {high.tolist()}")
+            out[name] = {"distribution": "uniform", "low": low, "high": high}
+        elif dist == "normal":
+            mean, std = np.atleast_1d(read("mean")), np.atleast_1d(read("std"))
+            if np.any(std < 0):
+                raise entry.error("std", f"must not be negative; got {std.tolist()}")
+            out[name] = {"distribution": "normal", "mean": mean, "std": std}
+        else:
+            raise entry.error("distribution", f"must be 'uniform' or 'normal'; got {dist!r}")
+        entry.finish()
+    return out

@@ -1,0 +1,227 @@
+"""Effector failures: failed, stuck and degraded rotors, their attainable sets and margins.
+
+A failure changes the rotors' input limits only:
+
+* ``"off"``: the rotor gives no thrust (``u = 0``), whatever its ω_min;
+* ``"stuck"``: the rotor is stuck at ω = ``value`` [rad/s] (``u = value²``);
+* ``"degraded"``: the rotor reaches only a fraction ``value`` of its ω_max²
+  (``u_max = max(u_min, value * u_max)``).
+
+The AMS follows (a fixed input is a zero-width generator plus a shift of the
+centre), its origin stays at hover, and every λ follows.  When hover itself is
+outside the failed AMS, the case says so (``hover_possible = False`` with the
+distance) instead of computing margins from outside the set.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from itertools import combinations
+
+import numpy as np
+
+from .aircraft.plant import Plant
+from .aircraft.rotors import effectiveness_matrix, hover_point
+from .errors import InputError, OriginOutsideError
+from .geometry.ams import AttainableMomentSet
+from .rays import boundary_scale
+from .requirements import Requirements
+from .rms import RMSResult, analyse, margins
+
+__all__ = ["FAILURE_KINDS", "Failure", "FailureCase", "failed_limits", "failed_ams", "failure_combinations", "analyse_failures"]
+
+FAILURE_KINDS: tuple[str, ...] = ("off", "stuck", "degraded")
+
+
+@dataclass(frozen=True)
+class Failure:
+    """One failure case: which rotors, and how they fail.
+
+    Attributes
+    ----------
+    rotors : tuple of int
+        Indices of the failed rotors (0-based).
+    kind : str
+        ``"off"``, ``"stuck"`` or ``"degraded"``.
+    value : float
+        ``"stuck"``: ω [rad/s]; ``"degraded"``: the remaining fraction of ω_max²; unused for ``"off"``.
+    """
+
+    rotors: tuple[int, ...]
+    kind: str = "off"
+    value: float = 0.0
+
+    def label(self, plant: Plant) -> str:
+        names = "+".join(plant.rotors[i].name for i in self.rotors) or "none"
+        if self.kind == "off":
+            return f"{names} off"
+        if self.kind == "stuck":
+            return f"{names} stuck at {self.value:g} rad/s"
+        return f"{names} at {100 * self.value:g} % of omega_max^2"
+
+
+def _check(plant: Plant, failure: Failure) -> None:
+    if failure.kind not in FAILURE_KINDS:
+        raise InputError(f"failure kind must be one of {', '.join(FAILURE_KINDS)}; got {failure.kind!r}")
+    bad = [i for i in failure.rotors if not 0 <= i < plant.n_rotors]
+    if bad:
+        raise InputError(f"failed rotor index {bad[0]} is out of range for a plant with {plant.n_rotors} rotors")
+    if failure.kind == "stuck" and not plant.omega_min_rad_s <= failure.value <= plant.omega_max_rad_s:
+        raise InputError(f"a stuck rotor's omega must be within [{plant.omega_min_rad_s}, {plant.omega_max_rad_s}] rad/s; got {failure.value}")
+    if failure.kind == "degraded" and not 0.0 <= failure.value <= 1.0:
+        raise InputError(f"a degraded rotor's remaining fraction must be within [0, 1]; got {failure.value}")
+
+
+def failed_limits(plant: Plant, failure: Failure) -> tuple[np.ndarray, np.ndarray]:
+    """Input limits ``(u_min, u_max)`` [rad²/s²] of all rotors under ``failure``."""
+    _check(plant, failure)
+    u_min, u_max = plant.u_min.copy(), plant.u_max.copy()
+    idx = list(failure.rotors)
+    if failure.kind == "off":
+        u_min[idx] = u_max[idx] = 0.0
+    elif failure.kind == "stuck":
+        u_min[idx] = u_max[idx] = failure.value**2
+    else:
+        u_max[idx] = np.maximum(u_min[idx], failure.value * u_max[idx])
+    return u_min, u_max
+
+
+def failed_ams(plant: Plant, failure: Failure, tilts: object = None, channels: Sequence[str] = ("n_z", "p_dot", "q_dot", "r_dot")) -> tuple[AttainableMomentSet | None, float]:
+    """The AMS with its origin at hover under ``failure``, or ``(None, distance)`` when hover is lost.
+
+    Returns
+    -------
+    ams : AttainableMomentSet or None
+    hover_violation : float
+        0 when hover is attainable, else how far outside the set hover lies
+        (along the violated facet's normal, in channel units).
+    """
+    B = effectiveness_matrix(plant, tilts, channels)
+    u_min, u_max = failed_limits(plant, failure)
+    origin = hover_point(channels)
+    try:
+        return AttainableMomentSet(B, u_min, u_max, origin=origin), 0.0
+    except OriginOutsideError:
+        box = AttainableMomentSet(B, u_min, u_max, origin=None)
+        violation = float(np.max(box.normals @ origin - box.offsets))
+        return None, violation
+
+
+@dataclass(frozen=True)
+class FailureCase:
+    """Margins of one failure case against the RMS.
+
+    Attributes
+    ----------
+    failure : Failure
+    label : str
+    hover_possible : bool
+    hover_violation : float
+        Distance of hover outside the failed AMS (0 when hover is possible).
+    margin : ndarray, shape (n,) or None
+        Equation 32 per RMS direction (None when hover is lost).
+    """
+
+    failure: Failure
+    label: str
+    hover_possible: bool
+    hover_violation: float
+    margin: np.ndarray | None
+
+    @property
+    def mean_margin(self) -> float:
+        return float(np.mean(self.margin)) if self.margin is not None else float("nan")
+
+    @property
+    def min_margin(self) -> float:
+        return float(np.min(self.margin)) if self.margin is not None else float("nan")
+
+    @property
+    def failure_percent(self) -> float:
+        return 100.0 * float(np.mean(self.margin < 0)) if self.margin is not None else 100.0
+
+    def summary(self) -> dict[str, object]:
+        return {
+            "case": self.label,
+            "rotors": list(self.failure.rotors),
+            "kind": self.failure.kind,
+            "hover_possible": self.hover_possible,
+            "hover_violation": self.hover_violation,
+            "mean_margin": self.mean_margin,
+            "min_margin": self.min_margin,
+            "failure_percent": self.failure_percent,
+        }
+
+
+def failure_combinations(plant: Plant, order: int = 1, kind: str = "off", value: float = 0.0) -> list[Failure]:
+    """Every single (order 1) or every single and double (order 2) failure of the plant's rotors."""
+    if order not in (1, 2):
+        raise InputError(f"order must be 1 or 2; got {order!r}")
+    out = [Failure((i,), kind, value) for i in range(plant.n_rotors)]
+    if order == 2:
+        out += [Failure(pair, kind, value) for pair in combinations(range(plant.n_rotors), 2)]
+    return out
+
+
+def _case(task: tuple[Plant, Failure, np.ndarray | None, tuple[str, ...], np.ndarray, np.ndarray]) -> FailureCase:
+    """One failure case (a module-level function, so executors can ship it to workers)."""
+    plant, failure, tilts, channels, directions, a_required = task
+    ams, violation = failed_ams(plant, failure, tilts, channels)
+    if ams is None:
+        return FailureCase(failure, failure.label(plant), False, violation, None)
+    a_att = boundary_scale(ams, directions)
+    return FailureCase(failure, failure.label(plant), True, 0.0, margins(a_att, a_required))
+
+
+def _worst_first(case: FailureCase) -> tuple:
+    return (case.hover_possible, case.min_margin if case.hover_possible else -case.hover_violation, case.mean_margin)
+
+
+def analyse_failures(
+    plant: Plant,
+    req: Requirements | None = None,
+    *,
+    failures: Sequence[Failure] | None = None,
+    order: int = 1,
+    tilts: object = None,
+    rms: RMSResult | None = None,
+    executor: object = None,
+    progress: Callable[[int], None] | None = None,
+) -> tuple[RMSResult, list[FailureCase]]:
+    """Margins of every failure case against the RMS, worst case first.
+
+    Parameters
+    ----------
+    plant : Plant
+    req : Requirements, optional
+        Default: the paper's, all four channels.
+    failures : sequence of Failure, optional
+        Default: every single (order 1) or single and double (order 2) rotor
+        that is off.
+    tilts : array_like, optional
+        Rotor tilts [rad] (default: the plant file's).
+    rms : RMSResult, optional
+        A nominal analysis to reuse (its directions and required accelerations).
+    executor : Executor, optional
+        From :func:`alloc.executor.make_executor`; default serial.
+
+    Returns
+    -------
+    nominal : RMSResult
+    cases : list of FailureCase
+        Hover-lost cases first (largest violation first), then by min(m).
+    """
+    nominal = analyse(plant, req, tilts=tilts) if rms is None else rms
+    cases = failure_combinations(plant, order) if failures is None else list(failures)
+    t = None if tilts is None else np.asarray(tilts, float)
+    tasks = [(plant, f, t, nominal.channels, nominal.directions, nominal.a_required) for f in cases]
+    if executor is None:
+        results = []
+        for task in tasks:
+            results.append(_case(task))
+            if progress is not None:
+                progress(1)
+    else:
+        results = executor.map(_case, tasks, progress=progress)
+    return nominal, sorted(results, key=_worst_first)

@@ -1,0 +1,270 @@
+"""Probabilistic controllability: margins under parameter uncertainty (Monte Carlo, quasi-random designs).
+
+The plant file's ``[uncertainty]`` table gives distributions of the mass, a CG
+offset, an inertia scale, C_T, C_N and a scale of all aerodynamic
+coefficients.  Samples are drawn with ``scipy.stats.qmc`` (Latin hypercube or
+scrambled Sobol, seeded) and mapped through each distribution's inverse CDF;
+every sample's RMS and AMS are recomputed along the same query directions.
+The report gives, per direction, the probability that the margin is
+non-negative, and the distribution of the overall metrics with its Monte
+Carlo standard error.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+
+import numpy as np
+from scipy import stats
+from scipy.stats import qmc
+
+from .aircraft.plant import UNCERTAIN_PARAMETERS, Aero, Body, LiftingSurface, Plant
+from .aircraft.trim import AeroModel, default_aero_model
+from .errors import InputError
+from .requirements import Requirements
+from .rms import analyse
+
+__all__ = ["SAMPLERS", "ScaledAero", "MovedCentreAero", "sample_parameters", "perturbed_plant", "UncertaintyResult", "analyse_uncertainty"]
+
+SAMPLERS: tuple[str, ...] = ("lhs", "sobol")
+
+
+class ScaledAero:
+    """An aerodynamic model with every coefficient multiplied by ``scale``."""
+
+    def __init__(self, model: AeroModel, scale: float) -> None:
+        self.model = model
+        self.scale = float(scale)
+
+    def coefficients(self, alpha_rad: np.ndarray, beta_rad: np.ndarray) -> np.ndarray:
+        return self.scale * self.model.coefficients(alpha_rad, beta_rad)
+
+
+class MovedCentreAero:
+    """Coefficients about a CG moved by ``offset_m`` (body axes) from the model's reference point.
+
+    Moments transfer exactly: ``M' = M - offset × F``, so
+    ``C_moment' = C_moment - (offset × C_F) / (s, c̄, s)``.
+    """
+
+    def __init__(self, model: AeroModel, offset_m: np.ndarray, aero: Aero) -> None:
+        self.model = model
+        self.offset = np.asarray(offset_m, float)
+        self.lengths = np.array([aero.span_m, aero.chord_m, aero.span_m])
+
+    def coefficients(self, alpha_rad: np.ndarray, beta_rad: np.ndarray) -> np.ndarray:
+        c = np.array(self.model.coefficients(alpha_rad, beta_rad), dtype=float)
+        c[:, 3:] -= np.cross(self.offset, c[:, :3]) / self.lengths
+        return c
+
+
+def _columns(plant: Plant) -> list[tuple[str, int]]:
+    """(parameter, component) for every uncertain scalar, in a fixed order."""
+    return [(name, j) for name in UNCERTAIN_PARAMETERS if name in plant.uncertainty for j in range(UNCERTAIN_PARAMETERS[name])]
+
+
+def sample_parameters(plant: Plant, n: int, *, seed: int = 0, sampler: str = "lhs") -> list[dict[str, np.ndarray]]:
+    """Draw n parameter sets from the plant's uncertainty (Latin hypercube or scrambled Sobol, seeded).
+
+    Returns
+    -------
+    list of dict
+        One dict per sample: parameter name to its value (array of the
+        parameter's length).  A sample-free plant gives n empty dicts.
+    """
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise InputError(f"n must be a positive number of samples; got {n!r}")
+    if sampler not in SAMPLERS:
+        raise InputError(f"sampler must be one of {', '.join(SAMPLERS)}; got {sampler!r}")
+    cols = _columns(plant)
+    if not cols:
+        return [{} for _ in range(n)]
+    d = len(cols)
+    engine = qmc.LatinHypercube(d=d, seed=seed) if sampler == "lhs" else qmc.Sobol(d=d, scramble=True, seed=seed)
+    u = engine.random(n)
+    u = np.clip(u, 1e-12, 1 - 1e-12)  # the normal's inverse CDF is infinite at 0 and 1
+    values = np.empty((n, d))
+    for k, (name, j) in enumerate(cols):
+        spec = plant.uncertainty[name]
+        if spec["distribution"] == "uniform":
+            values[:, k] = spec["low"][j] + u[:, k] * (spec["high"][j] - spec["low"][j])
+        else:
+            values[:, k] = spec["mean"][j] + spec["std"][j] * stats.norm.ppf(u[:, k])
+    out = []
+    for i in range(n):
+        sample: dict[str, np.ndarray] = {}
+        for k, (name, j) in enumerate(cols):
+            sample.setdefault(name, np.zeros(UNCERTAIN_PARAMETERS[name]))[j] = values[i, k]
+        out.append(sample)
+    return out
+
+
+def _shift(position: np.ndarray, offset: np.ndarray) -> np.ndarray:
+    return position - offset
+
+
+def perturbed_plant(plant: Plant, sample: dict[str, np.ndarray]) -> Plant:
+    """The plant with one sample's parameters (a CG offset moves every position by its negative)."""
+    changes: dict[str, object] = {}
+    if "mass_kg" in sample:
+        if sample["mass_kg"][0] <= 0:
+            raise InputError(f"a sampled mass must be positive; got {sample['mass_kg'][0]}")
+        changes["mass_kg"] = float(sample["mass_kg"][0])
+    if "inertia_scale" in sample:
+        changes["inertia_kg_m2"] = plant.inertia_kg_m2 * float(sample["inertia_scale"][0])
+    if "thrust_coefficient" in sample:
+        changes["thrust_coefficient"] = float(sample["thrust_coefficient"][0])
+    if "torque_coefficient" in sample:
+        changes["torque_coefficient"] = float(sample["torque_coefficient"][0])
+    if "cg_offset_m" in sample:
+        off = np.asarray(sample["cg_offset_m"], float)
+        changes["rotors"] = tuple(replace(r, position_m=_shift(r.position_m, off)) for r in plant.rotors)
+        if plant.aero is not None:
+            a = plant.aero
+            move_s = lambda s: None if s is None else LiftingSurface(s.area_m2, s.span_m, s.chord_m, _shift(s.position_m, off))  # noqa: E731
+            move_b = lambda b: None if b is None else Body(b.length_m, b.diameter_m, _shift(b.position_m, off))  # noqa: E731
+            changes["aero"] = Aero(a.area_m2, a.span_m, a.chord_m, move_s(a.wing), move_s(a.horizontal_tail), move_s(a.vertical_tail),
+                                   move_b(a.fuselage), tuple(move_b(b) for b in a.booms))
+    return replace(plant, **changes)
+
+
+def _sample_margins(task: tuple[Plant, dict[str, np.ndarray], AeroModel | None, Requirements, object]) -> np.ndarray:
+    """Margins of one sample along the requirement's directions (module level: executors ship it)."""
+    plant, sample, base_model, req, tilts = task
+    p = perturbed_plant(plant, sample)
+    model: AeroModel = base_model
+    if "cg_offset_m" in sample and p.aero is not None:
+        model = MovedCentreAero(model, sample["cg_offset_m"], p.aero)
+    if "aero_scale" in sample:
+        model = ScaledAero(model, sample["aero_scale"][0])
+    try:
+        return analyse(p, req, tilts=tilts, aero=model).margin
+    except InputError:  # hover outside the sample's AMS: every direction fails
+        return np.full(_n_directions(req), -np.inf)
+
+
+def _n_directions(req: Requirements) -> int:
+    from .rms import query_directions
+
+    return int(query_directions(req).shape[0])
+
+
+@dataclass(frozen=True)
+class UncertaintyResult:
+    """Margins of every sample along every query direction.
+
+    Attributes
+    ----------
+    margins : ndarray, shape (n_samples, n_directions)
+    directions : ndarray, shape (n_directions, k)
+    samples : list of dict
+    sampler : str
+    seed : int
+    """
+
+    margins: np.ndarray
+    directions: np.ndarray
+    samples: list[dict[str, np.ndarray]]
+    sampler: str
+    seed: int
+
+    @property
+    def n_samples(self) -> int:
+        return int(self.margins.shape[0])
+
+    @property
+    def probability(self) -> np.ndarray:
+        """Per direction, the fraction of samples with m >= 0, shape (n_directions,)."""
+        return np.mean(self.margins >= 0, axis=0)
+
+    @property
+    def probability_error(self) -> np.ndarray:
+        """Monte Carlo standard error of :attr:`probability`: sqrt(p (1 - p) / N)."""
+        p = self.probability
+        return np.sqrt(p * (1 - p) / self.n_samples)
+
+    def metric(self, name: str) -> np.ndarray:
+        """Per-sample ``mean_margin``, ``min_margin``, ``failure_percent`` or ``controllable`` (0/1)."""
+        m = self.margins
+        if name == "mean_margin":
+            return np.mean(m, axis=1)
+        if name == "min_margin":
+            return np.min(m, axis=1)
+        if name == "failure_percent":
+            return 100.0 * np.mean(m < 0, axis=1)
+        if name == "controllable":
+            return np.all(m >= 0, axis=1).astype(float)
+        raise InputError(f"unknown metric {name!r}; expected mean_margin, min_margin, failure_percent or controllable")
+
+    def summary(self) -> dict[str, object]:
+        """Mean, MC standard error, and 5/50/95 % quantiles of each metric; P(controllable)."""
+        out: dict[str, object] = {"n_samples": self.n_samples, "sampler": self.sampler, "seed": self.seed}
+        for name in ("mean_margin", "min_margin", "failure_percent", "controllable"):
+            x = self.metric(name)
+            finite = x[np.isfinite(x)]
+            out[name] = {
+                "mean": float(np.mean(x)) if finite.size == x.size else float("-inf"),
+                "mc_standard_error": float(np.std(finite, ddof=1) / np.sqrt(finite.size)) if finite.size > 1 else float("nan"),
+                "quantiles_5_50_95": [float(q) for q in np.quantile(x, [0.05, 0.5, 0.95])],
+            }
+        p = self.probability
+        out["directions_with_probability_below_1"] = int(np.count_nonzero(p < 1))
+        out["min_direction_probability"] = float(np.min(p))
+        return out
+
+    def convergence(self, name: str = "failure_percent") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Running mean of a metric over the first N samples and its standard error, for N = 1 .. n."""
+        x = self.metric(name)
+        n = np.arange(1, x.size + 1)
+        mean = np.cumsum(x) / n
+        sq = np.cumsum(x**2) / n
+        var = np.maximum(sq - mean**2, 0.0) * n / np.maximum(n - 1, 1)
+        return n, mean, np.sqrt(var / n)
+
+
+def analyse_uncertainty(
+    plant: Plant,
+    req: Requirements | None = None,
+    *,
+    n_samples: int = 100,
+    seed: int = 0,
+    sampler: str = "lhs",
+    tilts: object = None,
+    executor: object = None,
+    progress: Callable[[int], None] | None = None,
+) -> UncertaintyResult:
+    """Monte Carlo of the RMS/AMS comparison over the plant's parameter uncertainty.
+
+    Parameters
+    ----------
+    plant : Plant
+    req : Requirements, optional
+        Default: the paper's, all four channels.
+    n_samples : int
+    seed : int
+        Seed of the sampler; the same seed gives the same result with any executor.
+    sampler : str
+        ``"lhs"`` (Latin hypercube) or ``"sobol"`` (scrambled Sobol).
+    executor : Executor, optional
+        From :func:`alloc.executor.make_executor`; default serial in this process.
+
+    Returns
+    -------
+    UncertaintyResult
+    """
+    req = Requirements() if req is None else req
+    samples = sample_parameters(plant, n_samples, seed=seed, sampler=sampler)
+    from .rms import query_directions
+
+    base = default_aero_model(plant)
+    tasks = [(plant, s, base, req, tilts) for s in samples]
+    if executor is None:
+        rows = []
+        for task in tasks:
+            rows.append(_sample_margins(task))
+            if progress is not None:
+                progress(1)
+    else:
+        rows = executor.map(_sample_margins, tasks, progress=progress)
+    return UncertaintyResult(np.array(rows), query_directions(req), samples, sampler, seed)

@@ -1,0 +1,172 @@
+"""Rotor failures and probabilistic controllability."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from alloc import AttainableMomentSet
+from alloc.aircraft import effectiveness_matrix, hover_point, load_plant
+from alloc.aircraft.aero import BuildUpModel
+from alloc.cli import main
+from alloc.errors import InputError
+from alloc.failures import Failure, analyse_failures, failed_ams, failed_limits, failure_combinations
+from alloc.requirements import Requirements
+from alloc.uncertainty import MovedCentreAero, analyse_uncertainty, perturbed_plant, sample_parameters
+
+EVTOL = load_plant("evtol8")
+FAST = Requirements(n_phi=3, n_theta=3, n_beta=(6, 6, 12))
+
+
+# ----------------------------------------------------------------- failures
+def test_a_failed_rotors_column_is_gone_from_the_set():
+    """Rotor j off: the AMS equals the AMS of B without column j (same vertices), origin still at hover."""
+    channels = ("n_z", "p_dot", "q_dot", "r_dot")
+    ams, violation = failed_ams(EVTOL, Failure((2,)), None, channels)
+    assert violation == 0.0 and ams is not None
+    B = effectiveness_matrix(EVTOL, None, channels)
+    keep = [i for i in range(8) if i != 2]
+    reference = AttainableMomentSet(B[:, keep], EVTOL.u_min[keep], EVTOL.u_max[keep], origin=hover_point(channels))
+    assert ams.n_facets == reference.n_facets
+    assert ams.volume == pytest.approx(reference.volume, rel=1e-12)
+    d = np.random.default_rng(0).standard_normal((200, 4))
+    from alloc import boundary_scale
+
+    assert_allclose(boundary_scale(ams, d), boundary_scale(reference, d), rtol=1e-12)
+
+
+def test_stuck_and_degraded_limits():
+    u_min, u_max = failed_limits(EVTOL, Failure((0, 5), "stuck", 300.0))
+    assert u_min[0] == u_max[0] == u_min[5] == u_max[5] == 300.0**2
+    u_min, u_max = failed_limits(EVTOL, Failure((1,), "degraded", 0.5))
+    assert u_max[1] == 0.5 * 650.0**2 and u_max[0] == 650.0**2
+    with pytest.raises(InputError, match=r"failure kind must be one of off, stuck, degraded"):
+        failed_limits(EVTOL, Failure((1,), "broken"))
+    with pytest.raises(InputError, match=r"failed rotor index 9 is out of range"):
+        failed_limits(EVTOL, Failure((9,)))
+
+
+def test_hover_lost_is_said_plainly():
+    """Losing three rotors on one side cannot be trimmed in roll: hover is reported lost with its distance."""
+    ams, violation = failed_ams(EVTOL, Failure((0, 1, 2, 3)), None, ("n_z", "p_dot", "q_dot", "r_dot"))
+    assert ams is None and violation > 0
+    _, cases = analyse_failures(EVTOL, FAST, failures=[Failure((0, 1, 2, 3)), Failure((0,))])
+    assert cases[0].label == "P1+P2+P3+P4 off" and not cases[0].hover_possible
+    assert cases[0].failure_percent == 100.0 and np.isnan(cases[0].min_margin)
+    assert cases[1].hover_possible
+
+
+def test_failure_sweep_is_worst_first_and_mirror_symmetric():
+    nominal, cases = analyse_failures(EVTOL, FAST, order=2)
+    assert len(cases) == 8 + 28
+    keys = [(c.hover_possible, c.min_margin if c.hover_possible else -c.hover_violation) for c in cases]
+    assert keys == sorted(keys)
+    by_label = {c.label: c for c in cases}
+    for i in range(4):  # P(i+1) and its mirror P(i+5) fail alike
+        a, b = by_label[f"P{i + 1} off"], by_label[f"P{i + 5} off"]
+        assert a.min_margin == pytest.approx(b.min_margin, rel=1e-9)
+        assert a.min_margin <= nominal.min_margin + 1e-12  # losing a rotor never helps
+    assert failure_combinations(EVTOL, 1)[0] == Failure((0,))
+
+
+# --------------------------------------------------------------- uncertainty
+def test_samples_follow_the_declared_distributions():
+    s = sample_parameters(EVTOL, 400, seed=3)
+    mass = np.array([x["mass_kg"][0] for x in s])
+    assert 23.5 <= mass.min() and mass.max() <= 27.5
+    # Latin hypercube: exactly one sample in each of the 400 strata of the uniform mass
+    strata = np.floor((mass - 23.5) / 4.0 * 400).astype(int)
+    assert sorted(strata) == list(range(400))
+    ct = np.array([x["thrust_coefficient"][0] for x in s])
+    assert ct.mean() == pytest.approx(0.09, abs=0.0005) and ct.std() == pytest.approx(0.003, rel=0.1)
+    a, b = sample_parameters(EVTOL, 5, seed=3), sample_parameters(EVTOL, 5, seed=3)
+    assert all(np.array_equal(x[k], y[k]) for x, y in zip(a, b) for k in x)
+
+
+def test_cg_offset_moves_moments_exactly():
+    off = np.array([0.03, -0.01, 0.02])
+    moved = perturbed_plant(EVTOL, {"cg_offset_m": off})
+    assert_allclose(moved.rotors[0].position_m, EVTOL.rotors[0].position_m - off)
+    alpha, beta = np.radians(np.linspace(-170, 170, 25)), np.radians(np.linspace(-80, 80, 25))
+    assert_allclose(MovedCentreAero(BuildUpModel(EVTOL), off, EVTOL.aero).coefficients(alpha, beta), BuildUpModel(moved).coefficients(alpha, beta), atol=1e-14)
+
+
+def test_sample_free_plant_with_positive_margins_has_probability_one():
+    quiet = replace(EVTOL, uncertainty={})
+    res = analyse_uncertainty(quiet, FAST, n_samples=4, seed=0)
+    assert np.all(res.margins == res.margins[0])  # every sample is the nominal plant
+    assert np.all(res.margins[0] > 0)
+    assert np.all(res.probability == 1.0) and np.all(res.probability_error == 0.0)
+    assert res.summary()["controllable"]["mean"] == 1.0
+
+
+def test_uncertainty_metrics_and_convergence():
+    res = analyse_uncertainty(EVTOL, FAST, n_samples=16, seed=1, sampler="sobol")
+    assert res.margins.shape == (16, 432)
+    assert_allclose(res.probability, np.mean(res.margins >= 0, axis=0))
+    n, mean, se = res.convergence("min_margin")
+    assert mean[-1] == pytest.approx(np.mean(np.min(res.margins, axis=1)))
+    assert se[-1] == pytest.approx(np.std(np.min(res.margins, axis=1), ddof=1) / 4.0)
+    with pytest.raises(InputError, match=r"sampler must be one of lhs, sobol"):
+        analyse_uncertainty(EVTOL, FAST, n_samples=2, sampler="random")
+
+
+def test_plant_file_uncertainty_errors(tmp_path):
+    text = open("data/plants/evtol8.toml").read().replace('mass_kg = { distribution = "uniform", low = 23.5, high = 27.5 }', 'mass_kg = { distribution = "beta", low = 23.5, high = 27.5 }')
+    path = tmp_path / "p.toml"
+    path.write_text(text)
+    with pytest.raises(InputError, match=r"uncertainty.mass_kg.distribution must be 'uniform' or 'normal'; got 'beta'"):
+        load_plant(path)
+
+
+# ----------------------------------------------------------------- commands
+def test_failures_and_uncertainty_commands(tmp_path, capsys):
+    out = tmp_path / "f"
+    assert main(["failures", "--executor", "serial", "--out", str(out)]) == 0
+    data = json.loads((out / "failures.json").read_text())
+    assert data["cases"][0]["case"] == "nominal" and len(data["cases"]) == 9
+    assert (out / "failures.png").stat().st_size > 20_000
+    out = tmp_path / "u"
+    assert main(["uncertainty", "--samples", "6", "--executor", "serial", "--out", str(out), "--quiet"]) == 0
+    summary = json.loads((out / "uncertainty.json").read_text())
+    arrays = np.load(out / "uncertainty.npz")
+    assert summary["n_samples"] == 6 and arrays["margins"].shape == (6, 3456)
+    assert (out / "uncertainty.png").stat().st_size > 20_000
+    assert main(["uncertainty", "--samples", "0", "--out", str(out)]) == 2
+
+
+# ------------------------------------------------- executors give identical results
+@pytest.fixture(scope="module")
+def executors():
+    from alloc.executor import make_executor
+
+    pytest.importorskip("distributed")
+    made = {"process": make_executor("process", workers=2), "dask": make_executor("dask", workers=2)}
+    yield made
+    for ex in made.values():
+        ex.close()
+
+
+def test_sweeps_are_identical_serial_process_and_dask(executors):
+    """Failure cases, Monte Carlo samples, study rows and DE populations: bit-identical through every executor."""
+    from alloc.design import DesignProblem, optimize_single
+    from alloc.rms import attitude_study
+
+    _, serial_cases = analyse_failures(EVTOL, FAST, order=1)
+    serial_mc = analyse_uncertainty(EVTOL, FAST, n_samples=12, seed=5)
+    serial_rows = attitude_study(EVTOL, FAST, (2, 3))
+    problem = DesignProblem(EVTOL, FAST.with_(channels=("n_z", "p_dot", "r_dot"), n_beta=(12, 24)))
+    serial_opt = optimize_single(problem, seed=0)
+    for name, ex in executors.items():
+        _, cases = analyse_failures(EVTOL, FAST, order=1, executor=ex)
+        assert [c.label for c in cases] == [c.label for c in serial_cases], name
+        assert all(np.array_equal(a.margin, b.margin) for a, b in zip(cases, serial_cases)), name
+        mc = analyse_uncertainty(EVTOL, FAST, n_samples=12, seed=5, executor=ex)
+        assert np.array_equal(mc.margins, serial_mc.margins), name
+        rows = attitude_study(EVTOL, FAST, (2, 3), executor=ex)
+        assert all(np.array_equal(a[1].margin, b[1].margin) for a, b in zip(rows, serial_rows)), name
+        assert np.array_equal(optimize_single(problem, seed=0, executor=ex), serial_opt), name
