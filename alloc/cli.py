@@ -243,6 +243,13 @@ def _dumps(data: object) -> str:
     return json.dumps(clean(json.loads(json.dumps(data, default=_json_default))), indent=2) + "\n"
 
 
+def _sweep_executor(kind: str, workers: int | None, scheduler: str | None):
+    """The executor of a sweep command: process pools run one BLAS thread per worker (see make_executor)."""
+    from .executor import make_executor
+
+    return make_executor(kind, workers=workers, scheduler=scheduler, single_threaded_blas=kind == "process")
+
+
 def _progress_bar(total: int, quiet: bool):
     """A tqdm bar on a terminal; nothing in CI, with --quiet or when stderr is not a terminal."""
     if quiet or total == 0 or os.environ.get("CI") or not sys.stderr.isatty():
@@ -541,12 +548,10 @@ def _cmd_rms(args: argparse.Namespace) -> int:
                 else [tuple(max(1, c // 2) for c in req.beta_counts), req.beta_counts, tuple(2 * c for c in req.beta_counts), tuple(4 * c for c in req.beta_counts)]
             )
             levels = counts if args.study == "directions" else [2, 5, 10, 20, 40, 80]
-            from .executor import make_executor
-
             bar = _progress_bar(len(levels), args.quiet)
             tick = None if bar is None else bar.update
             try:
-                with make_executor(args.executor, scheduler=args.scheduler) as ex:
+                with _sweep_executor(args.executor, None, args.scheduler) as ex:
                     if args.study == "directions":
                         rows_res = [(" x ".join(map(str, c)), res) for c, res in rms.direction_study(plant, req, counts, executor=ex, progress=tick)]
                         paper = {" x ".join(map(str, c)): (mean, mn, fail) for c, mean, mn, fail in rms.PAPER_TABLE_DIRECTIONS}
@@ -688,9 +693,8 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
     angles, costs, conds = design.sweep(problem, single_param)
     seconds["sweep"] = clock() - t0
     data |= {"sweep_deg": angles, "sweep_cost": costs, "sweep_condition": conds}
-    from .executor import make_executor
 
-    with make_executor(args.executor, scheduler=args.scheduler) as ex:
+    with _sweep_executor(args.executor, None, args.scheduler) as ex:
         pool = None if ex.kind == "serial" else ex
         if args.mode in ("single", "both"):
             t0 = clock()
@@ -746,7 +750,6 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
 
 def _cmd_failures(args: argparse.Namespace) -> int:
     from .aircraft import load_plant
-    from .executor import make_executor
     from .failures import analyse_failures
     from .io import AtomicWriter
     from .requirements import Requirements, load_requirements
@@ -755,7 +758,7 @@ def _cmd_failures(args: argparse.Namespace) -> int:
     req = Requirements() if args.requirements is None else load_requirements(args.requirements)
     tilts = None if args.tilt_deg is None else np.sign(plant.tilts_rad) * np.radians(args.tilt_deg)
     writer = AtomicWriter(args.out)
-    with make_executor(args.executor, scheduler=args.scheduler) as ex:
+    with _sweep_executor(args.executor, None, args.scheduler) as ex:
         nominal, cases = analyse_failures(plant, req, order=args.order, tilts=tilts, executor=ex)
     nominal_row = {"case": "nominal", "rotors": [], "kind": "none", "hover_possible": True, "hover_violation": 0.0,
                    "mean_margin": nominal.mean_margin, "min_margin": nominal.min_margin, "failure_percent": nominal.failure_percent}
@@ -792,7 +795,6 @@ def _cmd_uncertainty(args: argparse.Namespace) -> int:
     import time
 
     from .aircraft import load_plant
-    from .executor import make_executor
     from .io import AtomicWriter
     from .requirements import Requirements, load_requirements
     from .uncertainty import analyse_uncertainty
@@ -805,7 +807,7 @@ def _cmd_uncertainty(args: argparse.Namespace) -> int:
     bar = _progress_bar(args.samples, args.quiet)
     t0 = time.perf_counter()
     try:
-        with make_executor(args.executor, workers=args.workers, scheduler=args.scheduler) as ex:
+        with _sweep_executor(args.executor, args.workers, args.scheduler) as ex:
             res = analyse_uncertainty(plant, req, n_samples=args.samples, seed=args.seed, sampler=args.sampler, executor=ex,
                                       progress=None if bar is None else bar.update)
             kind, workers = ex.kind, ex.workers

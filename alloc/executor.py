@@ -338,10 +338,11 @@ class ProcessExecutor(_ExecutorBase):
 
     kind = "process"
 
-    def __init__(self, *, workers: int | None = None) -> None:
+    def __init__(self, *, workers: int | None = None, single_threaded_blas: bool = False) -> None:
         super().__init__()
         checked = _check_workers(workers)
         self._workers = checked if checked is not None else _default_workers()
+        self._single_threaded_blas = bool(single_threaded_blas)
         self._pool: cf.ProcessPoolExecutor | None = None
 
     @property
@@ -351,9 +352,22 @@ class ProcessExecutor(_ExecutorBase):
 
     def _get_pool(self) -> cf.ProcessPoolExecutor:
         if self._pool is None:
-            self._pool = cf.ProcessPoolExecutor(
-                max_workers=self._workers, mp_context=multiprocessing.get_context("spawn")
-            )
+            saved = {name: os.environ.get(name) for name in _BLAS_THREAD_VARS}
+            try:
+                if self._single_threaded_blas:
+                    # Spawned workers read these when they load numpy: one BLAS thread each,
+                    # so `workers` processes do not fight over the cores.
+                    os.environ.update({name: "1" for name in _BLAS_THREAD_VARS})
+                pool = cf.ProcessPoolExecutor(max_workers=self._workers, mp_context=multiprocessing.get_context("spawn"))
+                if self._single_threaded_blas:
+                    list(pool.map(int, range(self._workers)))  # start every worker while the variables are set
+            finally:
+                for name, value in saved.items():
+                    if value is None:
+                        os.environ.pop(name, None)
+                    else:
+                        os.environ[name] = value
+            self._pool = pool
         return self._pool
 
     def _discard_pool(self, *, wait: bool) -> None:
@@ -622,6 +636,7 @@ def make_executor(
     *,
     workers: int | None = None,
     scheduler: str | None = None,
+    single_threaded_blas: bool = False,
 ) -> Executor:
     """Make the executor every alloc sweep runs through.
 
@@ -636,6 +651,14 @@ def make_executor(
     scheduler : str, optional
         ``"dask"`` only: address of a running scheduler
         (``"tcp://127.0.0.1:8786"``); without it a local cluster is started.
+    single_threaded_blas : bool
+        ``"process"`` only: start the workers with one BLAS thread each.  Many
+        small numpy tasks then run about ``workers`` times faster than serially
+        instead of slower (measured on alloc's Monte Carlo: 1.7x with 2
+        workers, against 0.7x with the default threads).  Results stay
+        bit-identical for work without long BLAS reductions (every alloc sweep
+        is tested); a long reduction (``x @ x`` of a 50,000-vector, an SVD) can
+        change in its last bit.
 
     Returns
     -------
@@ -664,5 +687,5 @@ def make_executor(
             )
         return SerialExecutor()
     if kind == "process":
-        return ProcessExecutor(workers=checked)
+        return ProcessExecutor(workers=checked, single_threaded_blas=single_threaded_blas)
     return DaskExecutor(workers=checked, scheduler=scheduler)

@@ -145,7 +145,11 @@ def executors():
     from alloc.executor import make_executor
 
     pytest.importorskip("distributed")
-    made = {"process": make_executor("process", workers=2), "dask": make_executor("dask", workers=2)}
+    made = {
+        "process": make_executor("process", workers=2),
+        "process-1-blas-thread": make_executor("process", workers=2, single_threaded_blas=True),
+        "dask": make_executor("dask", workers=2),
+    }
     yield made
     for ex in made.values():
         ex.close()
