@@ -355,7 +355,7 @@ def plot_uncertainty(
     *,
     title: str,
 ) -> None:
-    """Monte Carlo convergence of the metrics (running mean ± 2 standard errors) and the per-direction probabilities.
+    """Monte Carlo convergence of the metrics (running mean ± 2 standard errors) and the lowest per-direction probabilities.
 
     ``convergence`` maps a metric label to (N, running mean, standard error).
     """
@@ -363,8 +363,11 @@ def plot_uncertainty(
     k = len(convergence)
     fig, axes = plt.subplots(1, k + 1, figsize=(4.4 * (k + 1), 3.9), constrained_layout=True)
     for ax, (label, (n, mean, se)) in zip(axes, convergence.items()):
+        lo, hi = mean - 2 * se, mean + 2 * se
+        if label.startswith("P("):  # a probability: its band stays within [0, 1]
+            lo, hi = np.clip(lo, 0.0, 1.0), np.clip(hi, 0.0, 1.0)
         ax.plot(n, mean, color="C0", lw=1.4)
-        ax.fill_between(n, mean - 2 * se, mean + 2 * se, color="C0", alpha=0.25, lw=0, label="± 2 standard errors")
+        ax.fill_between(n, lo, hi, color="C0", alpha=0.25, lw=0, label="± 2 standard errors")
         ax.set_xscale("log")
         ax.set_xlabel("samples N")
         ax.set_ylabel(label)
@@ -372,12 +375,15 @@ def plot_uncertainty(
         ax.legend(fontsize=8)
     ax = axes[-1]
     p = np.asarray(probability)
-    ax.hist(p, bins=np.linspace(0, 1, 41), color="C2")
-    ax.set_yscale("log")
-    ax.set_xlabel("P(m ≥ 0) per query direction")
-    ax.set_ylabel("directions")
+    order = np.argsort(p, kind="stable")[: min(100, p.size)]
+    low = p[order]
+    ax.plot(np.arange(1, low.size + 1), low, "o-", ms=3, color="C2", lw=1)
+    ax.set_xlabel("query directions, lowest probability first")
+    ax.set_ylabel("P(m ≥ 0)")
+    floor = float(low.min()) if low.size else 0.0
+    ax.set_ylim(max(0.0, floor - max(0.005, 0.5 * (1.0 - floor))), 1.0 + 0.1 * max(0.005, 1.0 - floor))
     ax.grid(alpha=0.3)
-    ax.set_title(f"{np.count_nonzero(p < 1)} of {p.size} directions below 1", fontsize=9)
+    ax.set_title(f"{np.count_nonzero(p < 1)} of {p.size} directions have P(m ≥ 0) < 1", fontsize=9)
     fig.suptitle(title, fontsize=11)
     fig.savefig(path, dpi=120, format="png")
     plt.close(fig)
