@@ -32,10 +32,33 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"alloc: error: {message} (see '{self.prog} --help')\n")
 
 
+def _plant_arg(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--plant", default=DEFAULT_PLANT, metavar="NAME", help=f"plant file or built-in plant (default {DEFAULT_PLANT})")
+
+
+def _requirements_arg(p: argparse.ArgumentParser, default: str = "the paper's, four channels") -> None:
+    p.add_argument("--requirements", type=Path, metavar="FILE", help=f"requirements TOML (default: {default})")
+
+
+def _executor_args(p: argparse.ArgumentParser, *, default: str, what: str, note: str = "") -> None:
+    p.add_argument("--executor", choices=("serial", "process", "dask"), default=default, help=f"where {what} run (default {default}{note})")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address (with --executor dask; default: a local cluster)")
+
+
+def _output_args(p: argparse.ArgumentParser, folder: str, *, figures: str = "the PNG figure", quiet: str = "no progress bar and no table") -> None:
+    p.add_argument("--out", type=Path, default=Path(folder), metavar="DIR", help=f"output folder (default {folder})")
+    p.add_argument("--no-figures", action="store_true", help=f"skip {figures}")
+    p.add_argument("--quiet", action="store_true", help=quiet)
+
+
 def _build_parser() -> argparse.ArgumentParser:
     from .rays import ALL_METHODS
 
-    parser = _Parser(prog="alloc", description=__doc__.splitlines()[0].split(":")[0] + ": control allocation tools.")
+    parser = _Parser(
+        prog="alloc",
+        description="alloc: control allocation and controllability analysis of aircraft with redundant effectors "
+        "(attainable and required moment sets, exact ray solvers, direct allocation, tilt optimization).",
+    )
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     v = sub.add_parser(
@@ -89,7 +112,7 @@ def _build_parser() -> argparse.ArgumentParser:
         help="build the full-envelope coefficient table of a plant from its component model",
         description="Evaluate the component build-up model on the (alpha, beta) grid and write <plant>.csv and <plant>.json.",
     )
-    build.add_argument("--plant", default=DEFAULT_PLANT, metavar="NAME", help=f"plant file or built-in plant (default {DEFAULT_PLANT})")
+    _plant_arg(build)
     build.add_argument("--step-deg", type=float, metavar="DEG", help="grid step in alpha and beta (default 2.5)")
     build.add_argument("--out", type=Path, default=Path("data/aero"), metavar="DIR", help="output folder (default data/aero)")
 
@@ -98,7 +121,7 @@ def _build_parser() -> argparse.ArgumentParser:
         help="trim a plant over the boundary of its airspeed envelope (paper eq. 10)",
         description="Pitch, roll and total thrust at each boundary point of the airspeed envelope in the control frame.",
     )
-    t.add_argument("--plant", default=DEFAULT_PLANT, metavar="NAME", help=f"plant file or built-in plant (default {DEFAULT_PLANT})")
+    _plant_arg(t)
     t.add_argument("--envelope", choices=("cuboid", "ellipsoid"), default="cuboid", help="envelope shape (default cuboid)")
     t.add_argument("--limits", nargs=3, type=float, default=[8.0, 8.0, 3.0], metavar=("U", "V", "W"), help="|u|, |v|, |w| limits or semi-axes [m/s] (default 8 8 3)")
     t.add_argument("--counts", nargs=3, type=int, default=[5, 5, 5], metavar=("NU", "NV", "NW"), help="grid points per axis (default 5 5 5: 98 points)")
@@ -110,19 +133,16 @@ def _build_parser() -> argparse.ArgumentParser:
         description="Required moment set (trim, attitude deviations, disturbance hull, maneuver cuboid) against the "
         "rotors' AMS from hover along query directions: margins m = (a_AMS - a_RMS)/a_AMS.",
     )
-    r.add_argument("--plant", default=DEFAULT_PLANT, metavar="NAME", help=f"plant file or built-in plant (default {DEFAULT_PLANT})")
-    r.add_argument("--requirements", type=Path, metavar="FILE", help="requirements TOML (default: the paper's, data/requirements/paper.toml)")
+    _plant_arg(r)
+    _requirements_arg(r, "the paper's, data/requirements/paper.toml")
     r.add_argument("--channels", nargs="+", metavar="C", help="channels (default: the requirements', all four)")
     r.add_argument("--n-beta", nargs="+", type=int, metavar="N", help="direction angle counts, k-1 numbers (default 12 12 24 in 4-D, 12 24 in 3-D)")
     r.add_argument("--n-attitude", nargs=2, type=int, metavar=("N_PHI", "N_THETA"), help="attitude grid (default 10 10)")
     r.add_argument("--directions", choices=("grid", "uniform"), help="n-spherical grid (paper) or uniform on the scaled sphere")
     r.add_argument("--n-uniform", type=int, metavar="N", help="number of uniform directions (default 3456)")
     r.add_argument("--study", choices=("directions", "attitude"), help="run the paper's resolution study instead of one analysis")
-    r.add_argument("--executor", choices=("serial", "process", "dask"), default="process", help="where study rows run (default process)")
-    r.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address (with --executor dask; default: a local cluster)")
-    r.add_argument("--out", type=Path, default=Path("rms-out"), metavar="DIR", help="output folder (default rms-out)")
-    r.add_argument("--no-figures", action="store_true", help="skip the PNG figure")
-    r.add_argument("--quiet", action="store_true", help="no progress bar and no table")
+    _executor_args(r, default="process", what="study rows")
+    _output_args(r, "rms-out")
 
     o = sub.add_parser(
         "optimize",
@@ -130,8 +150,8 @@ def _build_parser() -> argparse.ArgumentParser:
         description="Configuration optimization of the rotor tilts (Zhang et al. 2021): seeded differential evolution "
         "with a local polish under cond(S B) <= limit, and a dense sweep of the single angle.",
     )
-    o.add_argument("--plant", default=DEFAULT_PLANT, metavar="NAME", help=f"plant file or built-in plant (default {DEFAULT_PLANT})")
-    o.add_argument("--requirements", type=Path, metavar="FILE", help="requirements TOML (default: the paper's)")
+    _plant_arg(o)
+    _requirements_arg(o, "the paper's")
     o.add_argument("--mode", choices=("single", "multi", "both"), default="both", help="parameterisation(s) to optimize (default both)")
     o.add_argument("--channels", nargs="+", default=["n_z", "p_dot", "r_dot"], metavar="C", help="channels (default n_z p_dot r_dot)")
     o.add_argument("--n-beta", nargs="+", type=int, metavar="N", help="RMS direction grid (default 48 72 in 3-D: 3,456 directions)")
@@ -140,16 +160,8 @@ def _build_parser() -> argparse.ArgumentParser:
     o.add_argument("--failure-objective", choices=("worst", "mean"), help="add the worst or mean one-rotor-inoperative cost to J")
     o.add_argument("--failure-weight", type=float, default=1.0, metavar="W", help="weight of the failure term (default 1)")
     o.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the optimizers (default 0)")
-    o.add_argument(
-        "--executor",
-        choices=("serial", "process", "dask"),
-        default="serial",
-        help="where DE populations are evaluated (default serial: one evaluation takes about 0.6 ms, less than shipping it)",
-    )
-    o.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address (with --executor dask)")
-    o.add_argument("--out", type=Path, default=Path("optimize-out"), metavar="DIR", help="output folder (default optimize-out)")
-    o.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
-    o.add_argument("--quiet", action="store_true", help="no table")
+    _executor_args(o, default="serial", what="DE populations", note=": one evaluation takes about 0.6 ms, less than shipping it")
+    _output_args(o, "optimize-out", figures="the PNG figures", quiet="no table")
 
     fl = sub.add_parser(
         "failures",
@@ -157,15 +169,12 @@ def _build_parser() -> argparse.ArgumentParser:
         description="Rotor-failure controllability: for every rotor off (and every pair with --order 2), the AMS with "
         "origin at hover against the RMS, or 'hover lost' when hover is outside the failed set.",
     )
-    fl.add_argument("--plant", default=DEFAULT_PLANT, metavar="NAME", help=f"plant file or built-in plant (default {DEFAULT_PLANT})")
-    fl.add_argument("--requirements", type=Path, metavar="FILE", help="requirements TOML (default: the paper's, four channels)")
+    _plant_arg(fl)
+    _requirements_arg(fl)
     fl.add_argument("--order", type=int, choices=(1, 2), default=1, help="1: single failures; 2: single and double")
     fl.add_argument("--tilt-deg", type=float, metavar="PHI", help="tilt magnitude with the file's sign pattern (default: the file's tilts)")
-    fl.add_argument("--executor", choices=("serial", "process", "dask"), default="process", help="where the cases run (default process)")
-    fl.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address (with --executor dask; default: a local cluster)")
-    fl.add_argument("--out", type=Path, default=Path("failures-out"), metavar="DIR", help="output folder (default failures-out)")
-    fl.add_argument("--no-figures", action="store_true", help="skip the PNG figure")
-    fl.add_argument("--quiet", action="store_true", help="no table")
+    _executor_args(fl, default="process", what="the cases")
+    _output_args(fl, "failures-out", quiet="no table")
 
     un = sub.add_parser(
         "uncertainty",
@@ -173,20 +182,17 @@ def _build_parser() -> argparse.ArgumentParser:
         description="Samples the plant file's [uncertainty] (Latin hypercube or scrambled Sobol), recomputes RMS and AMS per "
         "sample, and reports per direction P(m >= 0) and the metrics' distribution with its Monte Carlo error.",
     )
-    un.add_argument("--plant", default=DEFAULT_PLANT, metavar="NAME", help=f"plant file or built-in plant (default {DEFAULT_PLANT})")
-    un.add_argument("--requirements", type=Path, metavar="FILE", help="requirements TOML (default: the paper's, four channels)")
+    _plant_arg(un)
+    _requirements_arg(un)
     un.add_argument("--samples", type=int, default=200, metavar="N", help="number of samples (default 200)")
     un.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the sampler (default 0)")
     un.add_argument("--sampler", choices=("lhs", "sobol"), default="lhs", help="Latin hypercube (default) or scrambled Sobol")
-    un.add_argument("--executor", choices=("serial", "process", "dask"), default="process", help="where the samples run (default process)")
+    _executor_args(un, default="process", what="the samples")
     un.add_argument("--workers", type=int, metavar="N", help="workers (default: all cores)")
-    un.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address (with --executor dask; default: a local cluster)")
-    un.add_argument("--out", type=Path, default=Path("uncertainty-out"), metavar="DIR", help="output folder (default uncertainty-out)")
-    un.add_argument("--no-figures", action="store_true", help="skip the PNG figure")
-    un.add_argument("--quiet", action="store_true", help="no progress bar and no table")
+    _output_args(un, "uncertainty-out")
 
     am = sub.add_parser("ams", help="attainable moment set of a plant's rotors at hover", description="B, facets and the extent of the hover AMS along each channel.")
-    am.add_argument("--plant", default=DEFAULT_PLANT, metavar="NAME", help=f"plant file or built-in plant (default {DEFAULT_PLANT})")
+    _plant_arg(am)
     am.add_argument("--tilt-deg", type=float, metavar="PHI", help="tilt magnitude applied with the file's sign pattern (default: the file's tilts)")
     am.add_argument("--channels", nargs="+", default=["n_z", "p_dot", "q_dot", "r_dot"], metavar="C", help="channels (default all four)")
     am.add_argument("--out", type=Path, metavar="FILE", help="also write the set as a JSON set file (for alloc verify --set)")
