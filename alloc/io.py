@@ -38,9 +38,12 @@ def data_folder() -> Path:
     (the repository's ``data/`` folder, mapped by pyproject), or ``data/`` beside the
     package when alloc runs from a source checkout without being installed."""
     try:
-        return Path(str(resources.files("alloc.data")))
+        folder = resources.files("alloc.data")
     except ModuleNotFoundError:
         return Path(__file__).resolve().parent.parent / "data"
+    if not isinstance(folder, Path):
+        raise DataFileError(f"alloc's data folder is not a plain directory ({folder!r}); reinstall alloc")
+    return folder
 
 
 def builtin_sets() -> tuple[str, ...]:
