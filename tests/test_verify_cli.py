@@ -200,3 +200,17 @@ def test_python_m_alloc_runs_and_import_is_quiet():
     code = "import sys, alloc; print(sorted(m for m in ('cvxpy', 'highspy', 'clarabel', 'matplotlib') if m in sys.modules))"
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert run.stdout.strip() == "[]" and run.stderr == ""
+
+
+def test_every_data_file_is_packaged():
+    """pyproject's package data for alloc.data covers every file under data/ (the installed command needs them)."""
+    import fnmatch
+    import tomllib
+
+    root = Path(__file__).resolve().parent.parent
+    config = tomllib.loads((root / "pyproject.toml").read_text())["tool"]["setuptools"]
+    assert config["package-dir"]["alloc.data"] == "data" and "alloc.data" in config["packages"]
+    globs = config["package-data"]["alloc.data"]
+    shipped = [p.relative_to(root / "data").as_posix() for p in (root / "data").rglob("*") if p.is_file() and p.suffix in (".json", ".toml", ".csv")]
+    missing = [f for f in shipped if not any(fnmatch.fnmatch(f, g) for g in globs)]
+    assert shipped and not missing, missing
