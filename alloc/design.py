@@ -10,7 +10,6 @@ requirements (so it does not depend on units): ``cond(S B(p)) <= c̄``.
 
 from __future__ import annotations
 
-import time
 import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field

@@ -162,6 +162,12 @@ CHANNEL_DISPLAY = {
 }
 
 
+def _closed_curve(scale: np.ndarray, directions: np.ndarray, factors: np.ndarray) -> np.ndarray:
+    """Points ``scale * d`` in display units, the first repeated at the end, shape (n + 1, 2)."""
+    pts = (np.asarray(scale)[:, None] * directions) * factors
+    return np.vstack([pts, pts[:1]])
+
+
 def plot_rms_cross_sections(
     sections: list[dict[str, object]], path: str | os.PathLike[str], *, title: str
 ) -> None:
@@ -187,8 +193,7 @@ def plot_rms_cross_sections(
         d = np.asarray(sec["directions"])
         f = np.array([fi, fj])
         a_d, a_m, a_a = (np.asarray(sec[k]) for k in ("a_disturbance", "a_maneuver", "a_attainable"))
-        closed = lambda a: np.vstack([(a[:, None] * d) * f, ((a[:1, None] * d[:1]) * f)])  # noqa: E731
-        dist, req, att = closed(a_d), closed(a_d + a_m), closed(a_a)
+        dist, req, att = (_closed_curve(a, d, f) for a in (a_d, a_d + a_m, a_a))
         ax.fill(req[:, 0], req[:, 1], color="tab:orange", alpha=0.55, lw=0, label="maneuver part")
         ax.fill(dist[:, 0], dist[:, 1], color="tab:purple", alpha=0.75, lw=0, label="disturbance part")
         ax.plot(req[:, 0], req[:, 1], color="tab:red", lw=1.6, label="RMS")
@@ -268,13 +273,12 @@ def plot_design_sections(sections: list[dict[str, object]], path: str | os.PathL
         (li, fi), (lj, fj) = CHANNEL_DISPLAY[ci], CHANNEL_DISPLAY[cj]
         f = np.array([fi, fj])
         d = np.asarray(sec["directions"])
-        closed = lambda a: np.vstack([(a[:, None] * d) * f, (a[:1, None] * d[:1]) * f])  # noqa: E731
-        req = closed(np.asarray(sec["a_required"]))
+        req = _closed_curve(sec["a_required"], d, f)
         ax.fill(req[:, 0], req[:, 1], color="tab:red", alpha=0.25, lw=0)
         ax.plot(req[:, 0], req[:, 1], color="tab:red", lw=1.6, label="RMS")
         for i, (name, a) in enumerate(sec["a_attainable"].items()):
             colour, ls = styles.get(name, (f"C{i + 3}", "-"))
-            pts = closed(np.asarray(a))
+            pts = _closed_curve(a, d, f)
             ax.plot(pts[:, 0], pts[:, 1], color=colour, ls=ls, lw=1.5, label=f"AMS {name}")
         ax.axhline(0, color="0.7", lw=0.6)
         ax.axvline(0, color="0.7", lw=0.6)

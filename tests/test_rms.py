@@ -23,7 +23,6 @@ from alloc.rms import (
     attitude_study,
     direction_study,
     maneuver_scale,
-    margins,
     plane_sections,
     spherical_directions,
 )

@@ -409,14 +409,16 @@ def _uncertainty(r: _Reader | None) -> dict[str, dict[str, object]]:
         entry = r.sub(name)
         dist = entry.get("distribution")
         size = UNCERTAIN_PARAMETERS[name]
-        read = (lambda key, **kw: entry.number(key, **kw)) if size == 1 else (lambda key, **kw: entry.vector(key, size))
+        def read(key: str, entry: _Reader = entry, size: int = size) -> np.ndarray:
+            return np.atleast_1d(entry.number(key) if size == 1 else entry.vector(key, size))
+
         if dist == "uniform":
-            low, high = np.atleast_1d(read("low")), np.atleast_1d(read("high"))
+            low, high = read("low"), read("high")
             if np.any(low > high):
                 raise entry.error("low", f"must not exceed high; got {low.tolist()} > {high.tolist()}")
             out[name] = {"distribution": "uniform", "low": low, "high": high}
         elif dist == "normal":
-            mean, std = np.atleast_1d(read("mean")), np.atleast_1d(read("std"))
+            mean, std = read("mean"), read("std")
             if np.any(std < 0):
                 raise entry.error("std", f"must not be negative; got {std.tolist()}")
             out[name] = {"distribution": "normal", "mean": mean, "std": std}
