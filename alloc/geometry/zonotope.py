@@ -12,6 +12,7 @@ coordinates as ``c``), one row per facet, unit normals.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from itertools import combinations
 from math import comb
 
@@ -124,7 +125,7 @@ def zonotope_facets(G: np.ndarray, c: np.ndarray) -> ZonotopeFacets:
     r, m = G.shape
     if r == 1:
         return _one_dimensional_facets(G, c)
-    subsets = np.array(list(combinations(range(m), r - 1)), dtype=np.intp)
+    subsets = _subsets(m, r - 1)
     lengths = np.linalg.norm(G, axis=0)
     cross = _generalized_cross(np.transpose(G[:, subsets], (1, 0, 2)))
     size = np.linalg.norm(cross, axis=1)
@@ -146,14 +147,33 @@ def zonotope_facets(G: np.ndarray, c: np.ndarray) -> ZonotopeFacets:
     # whose normals agree to 1e-10 but whose offsets differ; both must stay.
     size = max(float(np.sum(lengths)), float(np.max(np.abs(c))) if c.size else 0.0, np.finfo(float).tiny)
     key = np.round(np.column_stack([normals, offsets / size]), DEDUP_DECIMALS) + 0.0  # + 0.0 folds -0.0
-    _, first = np.unique(key, axis=0, return_index=True)
-    first = np.sort(first)
+    first = _first_of_each_row(key)
     normals, members, proj, offsets = normals[first], members[first], proj[first], offsets[first]
     # The generators that produced a normal span its facet by construction; the
     # tolerance only finds the others that lie in the same plane (coplanar columns).
     in_facet = members | (np.abs(proj) <= IN_FACET_TOL * np.maximum(lengths, np.finfo(float).tiny))
     signs = np.where(in_facet, 0, np.sign(proj)).astype(np.int8)
     return ZonotopeFacets(normals, offsets, signs)
+
+
+@lru_cache(maxsize=64)
+def _subsets(m: int, size: int) -> np.ndarray:
+    """All ``size``-subsets of range(m) as rows, shape (C(m, size), size), read-only (cached)."""
+    out = np.array(list(combinations(range(m), size)), dtype=np.intp).reshape(-1, size)
+    out.flags.writeable = False
+    return out
+
+
+def _first_of_each_row(key: np.ndarray) -> np.ndarray:
+    """Sorted indices of the first occurrence of each distinct row of ``key`` (n, c).
+
+    The same as ``np.unique(key, axis=0, return_index=True)[1]`` sorted, by one
+    stable lexicographic sort (several times faster for the small tables here).
+    """
+    order = np.lexsort(key.T[::-1])
+    ranked = key[order]
+    starts = np.concatenate([[True], np.any(ranked[1:] != ranked[:-1], axis=1)])
+    return np.sort(order[starts])
 
 
 def zonotope_support(G: np.ndarray, c: np.ndarray, directions: np.ndarray) -> np.ndarray:
