@@ -672,7 +672,7 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
     plant = load_plant(args.plant)
     channels = check_channels(args.channels)
     req = Requirements() if args.requirements is None else load_requirements(args.requirements)
-    n_beta = tuple(args.n_beta) if args.n_beta else (design.DESIGN_N_BETA if len(channels) == 3 else DEFAULT_N_BETA[len(channels)])
+    n_beta = tuple(args.n_beta) if args.n_beta else (design.DESIGN_N_BETA if len(channels) == 3 else DEFAULT_N_BETA.get(len(channels)))
     changes: dict[str, object] = {"channels": channels, "n_beta": n_beta}
     if args.directions is not None:
         changes["directions"] = args.directions

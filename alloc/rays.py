@@ -20,7 +20,7 @@ from ._validate import as_directions
 from .errors import FlatSetError, InputError, UnknownMethodError
 from .geometry import hull, triangles
 from .geometry import zonotope as zt
-from .geometry.ams import AttainableMomentSet
+from .geometry.ams import ZERO_OFFSET_TOL, AttainableMomentSet
 
 __all__ = [
     "GEOMETRIC_METHODS",
@@ -124,7 +124,9 @@ def _qhull_scale(ams: AttainableMomentSet, d: np.ndarray) -> np.ndarray:
             f"method 'qhull' needs a full-dimensional set; this one is flat (rank {ams.rank} < {ams.k}): use 'hrep'"
         )
     normals, offsets = ams.derived("qhull", lambda: hull.qhull_hrep(ams.B, ams.u_min, ams.u_max, ams.origin))
-    scale, _ = zt.ray_scale_hrep(normals, np.maximum(offsets, 0.0), d)
+    # As for the closed-form facets: offsets within rounding of 0 are an origin on that facet.
+    offsets = np.where(offsets <= ZERO_OFFSET_TOL * ams.size, 0.0, offsets)
+    scale, _ = zt.ray_scale_hrep(normals, offsets, d)
     return scale
 
 

@@ -88,6 +88,8 @@ class Requirements:
         from .aircraft.rotors import check_channels
 
         object.__setattr__(self, "channels", check_channels(self.channels))
+        if len(self.channels) < 2:
+            raise InputError(f"an RMS analysis needs at least 2 channels; got {', '.join(self.channels)}")
         if self.envelope not in ("cuboid", "ellipsoid"):
             raise InputError(f"envelope must be 'cuboid' or 'ellipsoid'; got {self.envelope!r}")
         if self.directions not in ("grid", "uniform"):

@@ -222,3 +222,30 @@ def test_missing_solver_package_names_the_fix(monkeypatch):
     monkeypatch.setitem(sys.modules, "clarabel", None)
     with pytest.raises(SolverUnavailableError, match=r"pip install clarabel"):
         boundary_scale(random_set(3, 4, seed=0), [1.0, 0, 0], method="lp:clarabel")
+
+
+def test_qhull_and_triangles_from_a_boundary_origin_along_facets():
+    """Named hard case 'boundary-origin-along-facet': rays along a facet through the origin are not stopped by it."""
+    B = np.array([[2.0, -2, 1, 0], [-1, -1, -2, -1], [-1, 2, 2, -1]])
+    ams = AttainableMomentSet(B, np.zeros(4), np.ones(4), origin=np.zeros(3))
+    ref = boundary_scale(ams, B.T, method="lp:highs")
+    assert_allclose(ref, 1.0, rtol=1e-9)
+    assert_allclose(boundary_scale(ams, B.T, method="qhull"), ref, rtol=1e-9)
+    assert_allclose(boundary_scale(ams, B.T, method="hrep"), ref, rtol=1e-9)
+    R = np.array([[0.8, 0.6, 0], [-0.6, 0.8, 0], [0, 0, 1]])
+    B = R @ np.array([[1, 0.3, 0.1], [0.2, 1, 0.4], [0.1, 0.5, 1]])
+    vertex = AttainableMomentSet(B, -np.ones(3), np.ones(3), origin=-B.sum(axis=1))  # origin at the vertex B u_min
+    for method in ("triangles", "qhull", "hrep"):
+        assert_allclose(boundary_scale(vertex, B.T, method=method), 2.0, rtol=1e-9, err_msg=method)
+
+
+@pytest.mark.parametrize("scale", [1e-6, 1e6])
+def test_lp_methods_are_scale_invariant(scale):
+    """Sets of size 1e-6 and 1e6: every LP method agrees with hrep to its tolerance, none reports a false optimum."""
+    ams = AttainableMomentSet(np.random.default_rng(0).standard_normal((3, 6)) * scale, -np.ones(6), np.ones(6))
+    d = uniform_directions(40, 3, seed=1)
+    ref = boundary_scale(ams, d)
+    for method in [m for m in alloc.available_methods() if m not in ("hrep", "triangles", "qhull")]:
+        res = solve_rays(ams, d, method=method)
+        assert np.all(res.status == "optimal"), method
+        assert_allclose(res.scale, ref, rtol=rtol_of(method), err_msg=method)

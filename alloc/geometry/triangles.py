@@ -26,6 +26,10 @@ __all__ = ["facet_triangles", "rodrigues_to_x", "ray_scale_triangles"]
 #: facet plane is crossed at t >= t_exit (convexity), so an extra candidate never
 #: lowers the minimum; it only guarantees the true triangle is among them.
 EDGE_TOL = 1e-6
+#: A triangle faces the (unit) ray when its rotated normal has x above this; as in
+#: the H-representation solver, a facet through the origin that the ray only grazes
+#: (n . q of rounding size) does not stop it.
+FACING_TOL = 1e-13
 #: Direction-by-triangle elements per block (small enough to stay in cache).
 CHUNK_ELEMENTS = 131_072
 
@@ -161,7 +165,7 @@ def ray_scale_triangles(
             # The positive-x side: a triangle can only be hit if it faces the ray
             # (rotated normal has x > 0); with the origin inside, such a facet's
             # plane is crossed at t >= 0, so no triangle behind the origin remains.
-            hit = (nx > 0.0) & (u >= -EDGE_TOL) & (v >= -EDGE_TOL) & (u + v <= 1.0 + EDGE_TOL)
+            hit = (nx > FACING_TOL) & (u >= -EDGE_TOL) & (v >= -EDGE_TOL) & (u + v <= 1.0 + EDGE_TOL)
         best = np.min(np.where(hit, t, np.inf), axis=1)
         out[start:stop] = np.where(np.isfinite(best), best, np.nan) / lengths[start:stop]  # equation 11
     return out

@@ -70,7 +70,7 @@ def quiet_highs(highspy: ModuleType) -> object:
     h.setOptionValue("output_flag", False)
     return h
 
-#: Negative values of ``lam`` above ``-LAM_CLAMP`` are solver noise and are clamped to 0.
+#: Negative ``lam`` with ``|lam d|`` below ``LAM_CLAMP * scale_ref`` is solver noise and is clamped to 0.
 LAM_CLAMP: float = 1e-9
 
 
@@ -181,7 +181,7 @@ class RayProblem:
     origin : numpy.ndarray, shape (k,)
     k, m : int
     scale_ref : float
-        ``max(1, max|origin|, sum_j max_i |B_ij| * max(|u_min_j|, |u_max_j|))``,
+        ``max(max|origin|, sum_j max_i |B_ij| * max(|u_min_j|, |u_max_j|))``,
         a bound on the size of every term of ``B u - origin``.
     residual_tol : float
         ``CHECK_RTOL * scale_ref``.
@@ -219,7 +219,8 @@ class RayProblem:
         self.m = m
         umag = np.maximum(np.abs(u_min), np.abs(u_max))
         col = np.abs(B).max(axis=0) if k > 0 and m > 0 else np.zeros(m)
-        self.scale_ref = float(max(1.0, np.abs(origin).max(initial=0.0), float(col @ umag)))
+        # Relative to the set's own size (no absolute floor: a set of size 1e-6 is checked to 1e-13).
+        self.scale_ref = float(max(np.abs(origin).max(initial=0.0), float(col @ umag), np.finfo(float).tiny))
         self.residual_tol = CHECK_RTOL * self.scale_ref
         span = float((u_max - u_min).max(initial=0.0))
         if span > 0.0:
@@ -264,8 +265,8 @@ def check_solution(
     recomputed here; the status becomes ``"check_failed"`` (NaN scale and u,
     measured residual and violation kept) when the residual exceeds
     ``problem.residual_tol``, the violation exceeds ``problem.bound_tol``, the
-    answer is not finite or ``lam < -LAM_CLAMP``.  Tiny negative ``lam`` (above
-    ``-LAM_CLAMP``) is clamped to 0.
+    answer is not finite or ``lam`` is negative beyond noise.  Tiny negative
+    ``lam`` (``|lam d| < LAM_CLAMP * scale_ref``) is clamped to 0.
 
     Parameters
     ----------
@@ -296,7 +297,7 @@ def check_solution(
         return failed_solution(
             problem, "check_failed", f"solver returned u of shape {u.shape}; expected ({problem.m},)"
         )
-    if -LAM_CLAMP < lam < 0.0:
+    if -LAM_CLAMP * problem.scale_ref / float(np.abs(direction).max()) < lam < 0.0:
         lam = 0.0
     # Written so that NaN anywhere fails the "<=" tests below.
     residual = float(np.abs(problem.B @ u - problem.origin - lam * direction).max())

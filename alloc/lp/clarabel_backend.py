@@ -92,6 +92,16 @@ class ClarabelRaySolver:
         indices = np.empty(nnz, dtype=np.int64)
         data = np.empty(nnz)
         bh = p.B * half  # (k, m): B diag(half)
+        # Equilibrate: each equality row divided by its size, and lam measured in units of
+        # the set's size, so Clarabel's absolute tolerances mean the same for a set of size
+        # 1e-6 as for one of size 1e6.
+        c0 = p.origin - p.B @ mid
+        row_size = np.maximum(np.abs(bh).sum(axis=1), np.abs(c0))
+        tiny = np.finfo(float).tiny
+        self._row_weight = 1.0 / np.where(row_size > 0, row_size, 1.0)
+        lam_unit = float(np.abs(bh).sum(axis=1).max(initial=0.0))
+        self._lam_unit = lam_unit if lam_unit > tiny else 1.0
+        bh = bh * self._row_weight[:, None]
         for j in range(m):
             a = j * per_col
             indices[a : a + k] = np.arange(k)
@@ -107,7 +117,7 @@ class ClarabelRaySolver:
         data[a + k] = -1.0
         n_rows = k + 2 * m + 1
         A = sparse.csc_matrix((data, indices, indptr), shape=(n_rows, m + 1))
-        b = np.concatenate([p.origin - p.B @ mid, np.ones(2 * m), [0.0]])
+        b = np.concatenate([c0 * self._row_weight, np.ones(2 * m), [0.0]])
         q = np.zeros(m + 1)
         q[m] = -1.0
         P = sparse.csc_matrix((m + 1, m + 1))
@@ -156,7 +166,7 @@ class ClarabelRaySolver:
         d = as_direction(p, direction)
         s = float(np.abs(d).max())
         solver = self._solver
-        solver.update(A=(self._lam_idx, -d / s))
+        solver.update(A=(self._lam_idx, -self._row_weight * (d / s) * self._lam_unit))
         try:
             sol = solver.solve()
         except Exception as exc:  # a panic or numerical failure inside the Rust code
@@ -167,5 +177,5 @@ class ClarabelRaySolver:
             x = np.asarray(sol.x)
             m = self._m
             u = self._mid + self._half * x[:m]
-            return check_solution(p, d, u, float(x[m]) / s, "optimal", message)
+            return check_solution(p, d, u, float(x[m]) * self._lam_unit / s, "optimal", message)
         return failed_solution(p, self._status_map.get(status, "failed"), message)
