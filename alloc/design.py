@@ -221,11 +221,17 @@ class DesignProblem:
         d = self.directions if directions is None else directions
         u_min, u_max = (self.plant.u_min, self.plant.u_max) if limits is None else limits
         B = self.effectiveness(tilts)
-        facets = zt.zonotope_facets(B * ((u_max - u_min) / 2.0), B @ ((u_max + u_min) / 2.0) - self._origin)
+        G = B * ((u_max - u_min) / 2.0)
+        sv = np.linalg.svd(G, compute_uv=False)
+        if sv[-1] <= zt.RANK_TOL * sv[0]:
+            # A flat AMS (rank-deficient B) has λ = 0 off its plane, so it cannot cover a
+            # full-dimensional RMS: count the design as infeasible, never as infinitely good.
+            return np.zeros(d.shape[0])
+        facets = zt.zonotope_facets(G, B @ ((u_max + u_min) / 2.0) - self._origin)
         if np.min(facets.offsets) < 0:
             return np.zeros(d.shape[0])
         scale, _ = zt.ray_scale_hrep(facets.normals, np.maximum(facets.offsets, 0.0), d)
-        return scale
+        return np.where(np.isfinite(scale), scale, 0.0)
 
     def margin_factors(self, tilts: np.ndarray) -> np.ndarray:
         """Equation 2: λ_i = a_AMS(d_i) / a_RMS(d_i)."""

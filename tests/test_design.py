@@ -162,3 +162,14 @@ def test_failure_aware_objective(problem, single):
     assert np.max(aware.failure_costs(t)) <= np.max(jf) * (1 + 1e-9) or aware.nominal_cost(t) < problem.cost(single)
     with pytest.raises(InputError, match=r"failure_objective must be None, 'worst' or 'mean'"):
         DesignProblem(EVTOL, failure_objective="max")
+
+
+def test_a_flat_ams_is_infeasible_not_infinitely_good(problem):
+    """Tilts that make B rank-deficient (a plane in (n_z, p, r)) give the infeasible cost, never J = 0."""
+    from alloc.design import INFEASIBLE_COST
+
+    flat = DesignProblem.__new__(DesignProblem)
+    flat.__dict__.update(problem.__dict__)
+    flat.effectiveness = lambda tilts: np.vstack([problem.effectiveness(tilts)[:2], problem.effectiveness(tilts)[1]])
+    assert np.all(flat.attainable(EVTOL.tilts_rad) == 0.0)
+    assert flat.cost(EVTOL.tilts_rad) == INFEASIBLE_COST

@@ -92,15 +92,12 @@ class ClarabelRaySolver:
         indices = np.empty(nnz, dtype=np.int64)
         data = np.empty(nnz)
         bh = p.B * half  # (k, m): B diag(half)
-        # Equilibrate: each equality row divided by its size, and lam measured in units of
-        # the set's size, so Clarabel's absolute tolerances mean the same for a set of size
-        # 1e-6 as for one of size 1e6.
+        # Equilibrate: each equality row divided by its size, and (per direction) lam measured
+        # in units that make its column entries at most 1, so Clarabel's absolute tolerances
+        # mean the same for a set of size 1e-6 as for one of size 1e6.
         c0 = p.origin - p.B @ mid
         row_size = np.maximum(np.abs(bh).sum(axis=1), np.abs(c0))
-        tiny = np.finfo(float).tiny
         self._row_weight = 1.0 / np.where(row_size > 0, row_size, 1.0)
-        lam_unit = float(np.abs(bh).sum(axis=1).max(initial=0.0))
-        self._lam_unit = lam_unit if lam_unit > tiny else 1.0
         bh = bh * self._row_weight[:, None]
         for j in range(m):
             a = j * per_col
@@ -166,7 +163,9 @@ class ClarabelRaySolver:
         d = as_direction(p, direction)
         s = float(np.abs(d).max())
         solver = self._solver
-        solver.update(A=(self._lam_idx, -self._row_weight * (d / s) * self._lam_unit))
+        column = self._row_weight * (d / s)
+        unit = 1.0 / float(np.abs(column).max())  # lam in units that make its column entries at most 1
+        solver.update(A=(self._lam_idx, -column * unit))
         try:
             sol = solver.solve()
         except Exception as exc:  # a panic or numerical failure inside the Rust code
@@ -177,5 +176,5 @@ class ClarabelRaySolver:
             x = np.asarray(sol.x)
             m = self._m
             u = self._mid + self._half * x[:m]
-            return check_solution(p, d, u, float(x[m]) * self._lam_unit / s, "optimal", message)
+            return check_solution(p, d, u, float(x[m]) * unit / s, "optimal", message)
         return failed_solution(p, self._status_map.get(status, "failed"), message)

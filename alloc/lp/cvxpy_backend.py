@@ -4,9 +4,9 @@ The direction is a ``cvxpy.Parameter(k)``; the problem, in scaled variables
 ``u = mid + half * s`` (``mid``, ``half`` the centre and half-width of the
 limits), with the direction divided by its largest component and the
 equality rows equilibrated for Clarabel (row i divided by its size w_i^-1,
-lam in units of the set's size σ; W = I, σ = 1 for HiGHS)::
+W = I for HiGHS) and lam in units that make its column entries at most 1::
 
-    maximise lam  s.t.  W (B diag(half)) s - lam * (σ W d) == W (origin - B mid),  -1 <= s <= 1,  lam >= 0
+    maximise lam  s.t.  W (B diag(half)) s - lam * (W d / max|W d|) == W (origin - B mid),  -1 <= s <= 1,  lam >= 0
 
 is built once in the constructor (it is DPP: ``problem.is_dpp()`` is True), so
 cvxpy compiles it on the first solve and afterwards only re-applies the
@@ -105,13 +105,10 @@ class CvxpyRaySolver:
         bh = p.B * self._half
         c0 = p.origin - p.B @ self._mid
         row_size = np.maximum(np.abs(bh).sum(axis=1), np.abs(c0))
-        lam_unit = float(np.abs(bh).sum(axis=1).max(initial=0.0))
         if self.equilibrate:
             self._row_weight = 1.0 / np.where(row_size > 0, row_size, 1.0)
-            self._lam_unit = lam_unit if lam_unit > np.finfo(float).tiny else 1.0
         else:  # HiGHS scales internally; its feasibility tolerance is then met on B's own rows
             self._row_weight = np.ones(p.k)
-            self._lam_unit = 1.0
         constraints = [
             (bh * self._row_weight[:, None]) @ self._s - self._lam * self._d == c0 * self._row_weight,
             self._s >= -1.0,
@@ -138,8 +135,9 @@ class CvxpyRaySolver:
         cp = self._cp
         p = self._problem
         d = as_direction(p, direction)
-        size = float(np.abs(d).max())
-        self._d.value = self._row_weight * (d / size) * self._lam_unit
+        column = self._row_weight * d
+        size = float(np.abs(column).max())  # lam in units that make its column entries at most 1
+        self._d.value = column / size
         try:
             self._prob.solve(solver=self.solver, warm_start=self.warm_start, **self._options)
         except cp.error.SolverError as exc:
@@ -148,7 +146,7 @@ class CvxpyRaySolver:
         if status == cp.OPTIMAL:
             s_value, lam = self._s.value, self._lam.value
             u = None if s_value is None else self._mid + self._half * s_value
-            return check_solution(p, d, u, None if lam is None else float(lam) * self._lam_unit / size, "optimal", status)
+            return check_solution(p, d, u, None if lam is None else float(lam) / size, "optimal", status)
         if status == cp.INFEASIBLE:
             return failed_solution(p, "infeasible", status)
         if status == cp.UNBOUNDED:
