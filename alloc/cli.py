@@ -315,7 +315,7 @@ def _cmd_verify(args: argparse.Namespace) -> int:
             "speedup_vs_scipy": "scipy total_s / method total_s, measured in this run",
         },
     }
-    try:
+    with writer:  # commits on success, removes the staged files on any error
         writer.write_text("verify.json", _dumps(data))
         arrays = {"directions": report.directions}
         arrays |= {f"scale_{name}": rep.scale for name, rep in report.methods.items()}
@@ -350,10 +350,7 @@ def _cmd_verify(args: argparse.Namespace) -> int:
                     writer.path("verify_error.png"),
                     title=f"relative disagreement with {report.reference} — {label}",
                 )
-    except BaseException:
-        writer.abort()
-        raise
-    written = writer.commit()
+    written = writer.written
 
     if not args.quiet:
         rows = []
@@ -546,7 +543,7 @@ def _cmd_rms(args: argparse.Namespace) -> int:
     req = _requirements_from_args(args)
     writer = AtomicWriter(args.out)
     header = ["resolution", "directions", "mean(m)", "min(m)", "failure"]
-    try:
+    with writer:  # commits on success, removes the staged files on any error
         if args.study is not None:
             counts = (
                 [(6, 6, 12), (12, 12, 24), (24, 24, 48), (48, 48, 96)]
@@ -643,10 +640,7 @@ def _cmd_rms(args: argparse.Namespace) -> int:
                 title=f"{plant.name}: RMS (disturbance + maneuver) and AMS in the channel-pair planes — "
                 f"mean(m) {res.mean_margin:.3f}, min(m) {res.min_margin:.3f}, failure {res.failure_percent:.2f} %",
             )
-    except BaseException:
-        writer.abort()
-        raise
-    written = writer.commit()
+    written = writer.written
     if not args.quiet:
         print(f"plant {plant.name}, channels {', '.join(res.channels)}, {res.n_directions:,} {res.direction_kind} directions, "
               f"{res.disturbance.points.shape[0]:,} disturbance points, {len(failed_trims)} failed trims")
@@ -722,7 +716,7 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
     data["seconds"] = seconds
     data["cost_definition"] = "J = sum over RMS vertices of 1/lambda, lambda = a_AMS/a_RMS (eq. 2-3)"
     data["condition_definition"] = "cond(S B), B rows divided by the requirements' channel scales"
-    try:
+    with writer:  # commits on success, removes the staged files on any error
         writer.write_text("optimize.json", _dumps(data))
         if not args.no_figures:
             from . import plots
@@ -736,10 +730,7 @@ def _cmd_optimize(args: argparse.Namespace) -> int:
                                        title=f"{plant.name}: RMS and the AMS of each design ({', '.join(channels)})")
             plots.plot_margin_cdf({name: problem.margin_factors(t) for name, t in designs.items()}, writer.path("optimize_cdf.png"),
                                   title=f"{plant.name}: margin factors of all {problem.directions.shape[0]:,} RMS vertices")
-    except BaseException:
-        writer.abort()
-        raise
-    written = writer.commit()
+    written = writer.written
     if not args.quiet:
         rows = []
         for name, pt in points.items():
@@ -769,7 +760,7 @@ def _cmd_failures(args: argparse.Namespace) -> int:
     nominal_row = {"case": "nominal", "rotors": [], "kind": "none", "hover_possible": True, "hover_violation": 0.0,
                    "mean_margin": nominal.mean_margin, "min_margin": nominal.min_margin, "failure_percent": nominal.failure_percent}
     rows = [nominal_row] + [c.summary() for c in cases]
-    try:
+    with writer:  # commits on success, removes the staged files on any error
         writer.write_text("failures.json", _dumps({"plant": plant.name, "order": args.order, "channels": list(nominal.channels),
                                                    "n_directions": nominal.n_directions, "requirements": req.to_dict(), "cases": rows}))
         buf = io.StringIO()
@@ -783,10 +774,7 @@ def _cmd_failures(args: argparse.Namespace) -> int:
 
             plots.plot_failure_cases(rows, writer.path("failures.png"),
                                      title=f"{plant.name}: rotor failures against the RMS ({', '.join(nominal.channels)}), worst first")
-    except BaseException:
-        writer.abort()
-        raise
-    written = writer.commit()
+    written = writer.written
     if not args.quiet:
         table = [[r["case"], "yes" if r["hover_possible"] else f"LOST by {r['hover_violation']:.3g}",
                   f"{r['mean_margin']:.3f}" if r["hover_possible"] else "-", f"{r['min_margin']:.3f}" if r["hover_possible"] else "-",
@@ -823,7 +811,7 @@ def _cmd_uncertainty(args: argparse.Namespace) -> int:
     elapsed = time.perf_counter() - t0
     summary = res.summary() | {"plant": plant.name, "uncertain_parameters": sorted(plant.uncertainty), "executor": kind,
                                "workers": workers, "seconds": elapsed, "requirements": req.to_dict(), "n_directions": int(res.directions.shape[0])}
-    try:
+    with writer:  # commits on success, removes the staged files on any error
         writer.write_text("uncertainty.json", _dumps(summary))
         with open(writer.path("uncertainty.npz"), "wb") as fh:
             np.savez_compressed(fh, margins=res.margins, probability=res.probability, probability_error=res.probability_error,
@@ -837,10 +825,7 @@ def _cmd_uncertainty(args: argparse.Namespace) -> int:
                 res.probability, writer.path("uncertainty.png"),
                 title=f"{plant.name}: {res.n_samples} {args.sampler} samples of {', '.join(sorted(plant.uncertainty)) or 'no parameters'}",
             )
-    except BaseException:
-        writer.abort()
-        raise
-    written = writer.commit()
+    written = writer.written
     if not args.quiet:
         rows = []
         for name in ("mean_margin", "min_margin", "failure_percent", "controllable"):

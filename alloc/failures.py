@@ -216,12 +216,7 @@ def analyse_failures(
     cases = failure_combinations(plant, order) if failures is None else list(failures)
     t = None if tilts is None else np.asarray(tilts, float)
     tasks = [(plant, f, t, nominal.channels, nominal.directions, nominal.a_required) for f in cases]
-    if executor is None:
-        results = []
-        for task in tasks:
-            results.append(_case(task))
-            if progress is not None:
-                progress(1)
-    else:
-        results = executor.map(_case, tasks, progress=progress)
+    from .executor import SerialExecutor
+
+    results = (SerialExecutor() if executor is None else executor).map(_case, tasks, progress=progress)
     return nominal, sorted(results, key=_worst_first)

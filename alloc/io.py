@@ -208,6 +208,8 @@ class AtomicWriter:
         if not os.access(self.folder, os.W_OK):
             raise DataFileError(f"output folder {str(self.folder)!r} is not writable")
         self._staged: list[tuple[Path, Path]] = []
+        #: Every file moved into place so far (by :meth:`commit` or on leaving a ``with`` block).
+        self.written: list[Path] = []
 
     def path(self, name: str) -> Path:
         """A temporary path to write ``name`` to; it becomes ``folder/name`` at :meth:`commit`."""
@@ -231,6 +233,7 @@ class AtomicWriter:
             os.replace(tmp, final)
             done.append(final)
         self._staged = []
+        self.written.extend(done)
         return done
 
     def abort(self) -> None:

@@ -333,14 +333,9 @@ def _study_level(task: tuple[Plant, Requirements, DisturbanceSet | None]) -> RMS
 
 
 def _run_levels(tasks: list, executor: object, progress: Callable[[int], None] | None) -> list[RMSResult]:
-    if executor is None:
-        out = []
-        for task in tasks:
-            out.append(_study_level(task))
-            if progress is not None:
-                progress(1)
-        return out
-    return executor.map(_study_level, tasks, progress=progress)
+    from .executor import SerialExecutor
+
+    return (SerialExecutor() if executor is None else executor).map(_study_level, tasks, progress=progress)
 
 
 def direction_study(

@@ -259,12 +259,7 @@ def analyse_uncertainty(
 
     base = default_aero_model(plant)
     tasks = [(plant, s, base, req, tilts) for s in samples]
-    if executor is None:
-        rows = []
-        for task in tasks:
-            rows.append(_sample_margins(task))
-            if progress is not None:
-                progress(1)
-    else:
-        rows = executor.map(_sample_margins, tasks, progress=progress)
+    from .executor import SerialExecutor
+
+    rows = (SerialExecutor() if executor is None else executor).map(_sample_margins, tasks, progress=progress)
     return UncertaintyResult(np.array(rows), query_directions(req), samples, sampler, seed)
