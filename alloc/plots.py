@@ -289,6 +289,7 @@ def plot_design_sweep(
     value_label: str = "cost J = Σ 1/λ",
     value_symbol: str = "J",
     log: bool = True,
+    condition_label: str = "condition number of S B",
 ) -> None:
     """The objective and the condition-number constraint against the single tilt angle (the paper's figure 11).
 
@@ -311,6 +312,8 @@ def plot_design_sweep(
         Name the plotted objective (J by default; the exact required scale with ``log=False``).
     log : bool
         Log scale for the objective.
+    condition_label : str
+        Name of the constrained condition number (cond(S B) by default).
     """
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(8, 5.2), layout="constrained")
@@ -326,9 +329,9 @@ def plot_design_sweep(
         ax.set_yscale("log")
     ax.grid(alpha=0.3)
     ax2 = ax.twinx()
-    ax2.plot(angles_deg, condition, color="C2", lw=1.4, ls="--", label="condition number of S B")
+    ax2.plot(angles_deg, condition, color="C2", lw=1.4, ls="--", label=condition_label)
     ax2.axhline(condition_limit, color="C2", lw=0.8, ls=":")
-    ax2.set_ylabel("condition number of S B (log)", color="C2")
+    ax2.set_ylabel(condition_label + " (log)", color="C2")
     ax2.set_yscale("log")
     h1, l1 = ax.get_legend_handles_labels()
     h2, l2 = ax2.get_legend_handles_labels()

@@ -21,10 +21,12 @@ from .channels import CHANNELS, check_channels, hover_point, to_channels
 from .plant import Plant
 
 __all__ = [
-    "thrust_directions",
-    "rotor_forces_moments",
+    "FORCE_MOMENT_ROWS",
     "effectiveness_matrix",
+    "force_moment_matrix",
     "hover_ams",
+    "rotor_forces_moments",
+    "thrust_directions",
 ]
 
 
@@ -106,12 +108,49 @@ def effectiveness_matrix(plant: Plant, tilts: object = None, channels: Sequence[
         ``n_z`` per rad^2/s^2 and rad/s^2 per rad^2/s^2.
     """
     chosen = check_channels(channels)
+    thrust, moment = _per_unit_thrust_moment(plant, tilts)
+    return np.ascontiguousarray(to_channels(plant, thrust, moment, chosen).T)
+
+
+def _per_unit_thrust_moment(plant: Plant, tilts: object) -> tuple[np.ndarray, np.ndarray]:
+    """Thrust along -z [N] (shape (n,)) and body moment [N m] (shape (n, 3)) per unit ``u_i``."""
     a = thrust_directions(plant, tilts)  # (n, 3)
     positions = np.array([r.position_m for r in plant.rotors])
     spins = np.array([r.spin for r in plant.rotors], dtype=float)
     force = plant.thrust_per_u * a  # per unit u, (n, 3)
     moment = _cross(positions, force) - (spins * plant.torque_per_u)[:, None] * a
-    return np.ascontiguousarray(to_channels(plant, -force[:, 2], moment, chosen).T)
+    return -force[:, 2], moment
+
+
+#: The physical generalized force behind each channel: thrust T [N] for ``n_z``, body moments L, M, N [N m] for the rates.
+FORCE_MOMENT_ROWS: dict[str, str] = {"n_z": "T", "p_dot": "L", "q_dot": "M", "r_dot": "N"}
+
+
+def force_moment_matrix(plant: Plant, tilts: object = None, channels: Sequence[str] = CHANNELS) -> np.ndarray:
+    """The unscaled effectiveness: thrust [N] and body moments [N m] per unit ``u_i = ω_i^2``.
+
+    Row ``n_z`` is the thrust T along -z (``n_z`` times the weight), rows
+    ``p_dot``, ``q_dot``, ``r_dot`` are the moments L, M, N about the CG (what
+    the inertia turns into those accelerations): the effectiveness before the
+    mass and inertia make it channel units (:data:`FORCE_MOMENT_ROWS`).
+
+    Parameters
+    ----------
+    plant : Plant
+    tilts : array_like, shape (n_rotors,), optional
+        Tilt angles [rad] (default: the plant file's preliminary design).
+    channels : sequence of str
+        Rows, any subset of ``("n_z", "p_dot", "q_dot", "r_dot")`` in any order.
+
+    Returns
+    -------
+    ndarray, shape (len(channels), n_rotors)
+        N per rad^2/s^2 (``n_z`` row) and N m per rad^2/s^2 (rate rows).
+    """
+    chosen = check_channels(channels)
+    thrust, moment = _per_unit_thrust_moment(plant, tilts)
+    rows = {"n_z": thrust, "p_dot": moment[:, 0], "q_dot": moment[:, 1], "r_dot": moment[:, 2]}
+    return np.ascontiguousarray(np.vstack([rows[c] for c in chosen]))
 
 
 def hover_ams(plant: Plant, tilts: object = None, channels: Sequence[str] = CHANNELS) -> AttainableMomentSet:

@@ -3,9 +3,15 @@
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..controllability.design_set import (
+    CONDITION_DEFINITIONS,
+    COST_VERTICES,
+    RMS_SOURCES,
+)
 from ._common import (
     executor_args,
     output_args,
@@ -18,7 +24,11 @@ from ._common import (
     table_text,
 )
 
-__all__ = ["add_parser", "run"]
+if TYPE_CHECKING:
+    from ..controllability.design import DesignProblem, DesignStudy
+    from ..runtime.files import AtomicWriter
+
+__all__ = ["add_parser", "report_text", "run"]
 
 
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -32,17 +42,27 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     plant_arg(o)
     requirements_arg(o, "the paper's")
     o.add_argument("--mode", choices=("single", "multi", "both"), default="both", help="parameterisation(s) to optimize (default both)")
-    o.add_argument("--channels", nargs="+", default=["n_z", "p_dot", "r_dot"], metavar="C", help="channels (default n_z p_dot r_dot)")
-    o.add_argument("--n-beta", nargs="+", type=int, metavar="N", help="RMS direction grid (default 48 72 in 3-D: 3,456 directions)")
+    o.add_argument("--channels", nargs="+", default=["n_z", "p_dot", "r_dot"], metavar="C",
+                   help="the design's channels (default n_z p_dot r_dot, the paper's eq. 13)")
+    o.add_argument("--rms-source", choices=RMS_SOURCES, default="projection",
+                   help="projection (default, the paper's): the design's coordinates of the vertices of the 4-D RMS "
+                   "(12 x 12 x 24 = 3,456); three_channel: a new RMS in the design's channels (48 x 72 grid)")
+    o.add_argument("--n-beta", nargs="+", type=int, metavar="N",
+                   help="RMS direction grid (default 12 12 24 for the 4-D RMS of a projection, 48 72 for three_channel)")
     o.add_argument("--directions", choices=("grid", "uniform"), help="RMS directions: grid (default) or uniform")
-    o.add_argument("--condition-limit", type=float, default=None, metavar="C", help="limit of cond(S B) (default 10)")
+    o.add_argument("--cost-vertices", choices=COST_VERTICES, default="query",
+                   help="J sums 1/λ over every RMS vertex (query, default: eq. 3) or over the vertices of the RMS's convex hull")
+    o.add_argument("--condition", choices=CONDITION_DEFINITIONS, default="scaled",
+                   help="the constrained condition number: scaled cond(S B), S = 1/channel scales (default, units-free), "
+                   "or force_moment: of the unscaled thrust [N] / moment [N m] matrix (the paper's probable reading)")
+    o.add_argument("--condition-limit", type=float, default=None, metavar="C", help="limit of the condition number (default 10)")
     o.add_argument("--objective", choices=("cost", "required_scale"), default="cost",
                    help="minimise J = Σ 1/λ (default, the paper's) or maximise the exact required scale "
                    "(largest s with s·(disturbances ⊕ maneuvers) inside the AMS: the max-min counterpart of J)")
     o.add_argument("--failure-objective", choices=("worst", "mean"), help="add the worst or mean one-rotor-inoperative cost to J")
     o.add_argument("--failure-weight", type=float, default=1.0, metavar="W", help="weight of the failure term (default 1)")
     o.add_argument("--seed", type=seed_int, default=0, metavar="S", help="seed of the optimizers (default 0)")
-    executor_args(o, default="serial", what="DE populations", note=": one evaluation takes about 0.6 ms, less than shipping it")
+    executor_args(o, default="serial", what="DE populations", note=": one evaluation takes about 0.25 ms, less than shipping it")
     output_args(o, "optimize-out", figures="the PNG figures", quiet="no table")
     return o
 
@@ -58,69 +78,144 @@ def run(args: argparse.Namespace) -> int:
     Returns
     -------
     int
-        0 on success; bad input raises :class:`~alloc.errors.AllocError`, which
-        :func:`alloc.cli.main` turns into status 2.
+        0 on success, 1 when a requested optimization found no feasible design
+        (the report is written and says why); bad input raises
+        :class:`~alloc.errors.AllocError`, which :func:`alloc.cli.main` turns into status 2.
     """
+    import sys
     import time
 
     from ..aircraft import load_plant
-    from ..aircraft.channels import check_channels
+    from ..aircraft.channels import CHANNELS, check_channels
     from ..controllability import design
-    from ..controllability.paper import PAPER_DESIGN_TABLE
     from ..controllability.requirements import DEFAULT_N_BETA
     from ..runtime.files import AtomicWriter
 
     plant = load_plant(args.plant)
     channels = check_channels(args.channels)
-    n_beta = tuple(args.n_beta) if args.n_beta else (design.DESIGN_N_BETA if len(channels) == 3 else DEFAULT_N_BETA.get(len(channels)))
-    req = requirements_from_args(args, n_beta=n_beta)
+    if args.rms_source == "projection":
+        rms_channels = CHANNELS
+        default_grid = DEFAULT_N_BETA[len(CHANNELS)]
+    else:
+        rms_channels = channels
+        default_grid = design.DESIGN_N_BETA if len(channels) == 3 else DEFAULT_N_BETA.get(len(channels))
+    n_beta = tuple(args.n_beta) if args.n_beta else default_grid
+    req = requirements_from_args(argparse.Namespace(**(vars(args) | {"channels": list(rms_channels)})), n_beta=n_beta)
     limit = design.DEFAULT_CONDITION_LIMIT if args.condition_limit is None else args.condition_limit
     writer = AtomicWriter(args.out)
+
+    def stage(text: str) -> None:
+        if not args.quiet:
+            print(f"alloc optimize: {text} ...", file=sys.stderr, flush=True)
+
+    stage(f"RMS of {plant.name} ({args.rms_source})")
     t0 = time.perf_counter()
     problem = design.DesignProblem(plant, req, condition_limit=limit, failure_objective=args.failure_objective,
-                                   failure_weight=args.failure_weight, objective=args.objective)
+                                   failure_weight=args.failure_weight, objective=args.objective, rms_source=args.rms_source,
+                                   channels=channels, cost_vertices=args.cost_vertices, condition_definition=args.condition)
     rms_seconds = time.perf_counter() - t0
     with sweep_executor(args.executor, None, args.scheduler) as ex:
         pool = None if ex.kind == "serial" else (lambda fn, xs: ex.map(fn, list(xs)))
-        study = design.design_study(problem, mode=args.mode, seed=args.seed, map=pool)
+        study = design.design_study(problem, mode=args.mode, seed=args.seed, map=pool, progress=stage)
     seconds = {"rms": rms_seconds} | study.seconds
     data = study.to_dict() | {"seconds": seconds}
-    designs, points = study.designs, study.points
-    angles, costs, conds = study.sweep_deg, study.sweep_cost, study.sweep_condition
-    initial = designs["initial"]
     with writer:  # commits on success, removes the staged files on any error
         writer.write_text("optimize.json", report_json(data))
         if not args.no_figures:
-            from .. import plots
-
-            by_scale = args.objective == "required_scale"
-            value = (lambda pt: pt.required_scale) if by_scale else (lambda pt: pt.cost)
-            marks = {"initial": (float(np.degrees(abs(initial[0]))), value(points["initial"]))}
-            if "single" in designs:
-                marks["optimum"] = (float(np.degrees(abs(designs["single"][0]))), value(points["single"]))
-            plots.plot_design_sweep(angles, -costs if by_scale else costs, conds, limit, marks, writer.path("optimize_sweep.png"),
-                                    title=f"{plant.name}: objective and constraint against the single tilt angle",
-                                    **({"value_label": "required scale s (exact, maximised)", "value_symbol": "s", "log": False}
-                                       if by_scale else {}))
-            plots.plot_design_sections(design.design_sections(problem, designs), writer.path("optimize_sets.png"),
-                                       title=f"{plant.name}: RMS and the AMS of each design ({', '.join(channels)})")
-            plots.plot_margin_cdf({name: problem.margin_factors(t) for name, t in designs.items()}, writer.path("optimize_cdf.png"),
-                                  title=f"{plant.name}: margin factors of all {problem.directions.shape[0]:,} RMS vertices")
+            _figures(problem, study, writer, args)
     written = writer.written
     if not args.quiet:
-        rows = []
-        for name, pt in points.items():
-            paper = PAPER_DESIGN_TABLE.get(name)
-            rows.append([name, " ".join(f"{a:+.1f}" for a in pt.angles_deg), f"{pt.cost:.2f}", f"{pt.condition_number:.2f}",
-                         f"{pt.required_scale:.3f}", f"{pt.disturbance_scale:.3f}",
-                         f"{pt.min_margin:.3f}", f"{pt.mean_margin:.3f}", f"{pt.failure_percent:.2f} %",
-                         "-" if paper is None else f"J {paper[0]} / cond {paper[1]}"])
-        print(f"plant {plant.name}, {problem.directions.shape[0]:,} RMS directions ({req.directions}), cond(S B) <= {limit:g}, "
-              f"seed {args.seed}, objective {args.objective}")
-        print(table_text(rows, ["design", "angles [deg]", "cost J", "cond", "required scale", "disturbance scale", "min(m) grid",
-                                "mean(m) grid", "failure grid", "paper (its vehicle)"]))
-        print("required / disturbance scale: exact containment of D ⊕ M / D in the design's AMS (controllable when >= 1); "
-              "grid columns: eq. 32 on the RMS directions (sampled)")
+        print(report_text(study))
         print("seconds: " + ", ".join(f"{k} {v:.4g}" for k, v in seconds.items()))
         print(f"wrote {', '.join(str(p) for p in written)}")
+    if not study.feasible:
+        for name, reason in study.infeasible.items():
+            print(f"alloc optimize: {name}: {reason}", file=sys.stderr)
+        return 1
     return 0
+
+
+def _figures(problem: DesignProblem, study: DesignStudy, writer: AtomicWriter, args: argparse.Namespace) -> None:
+    """The sweep (fig. 11), the sections (figs. 12, 14, 15) and the margin-factor CDF (fig. 13)."""
+    from .. import plots
+    from ..controllability.design import (
+        INFEASIBLE_COST,
+        design_sections,
+        objective_definition,
+    )
+
+    plant, designs, points = problem.plant, study.designs, study.points
+    by_scale = problem.objective == "required_scale"
+    # The sweep holds the objective; so do the marks (J + the failure term when one is chosen).
+    marks = {"initial": (float(np.degrees(abs(designs["initial"][0]))), points["initial"].objective_value)}
+    if "single" in designs:
+        marks["optimum"] = (float(np.degrees(abs(designs["single"][0]))), points["single"].objective_value)
+    marks = {k: (a, (-v if by_scale else (np.nan if v >= INFEASIBLE_COST else v))) for k, (a, v) in marks.items()}
+    values = -study.sweep_cost if by_scale else np.where(study.sweep_cost >= INFEASIBLE_COST, np.nan, study.sweep_cost)
+    cond_label = "cond(S B)" if problem.condition_definition == "scaled" else "cond(B thrust/moment)"
+    label = objective_definition(problem).split(", under")[0]
+    plots.plot_design_sweep(study.sweep_deg, values, study.sweep_condition, problem.condition_limit, marks,
+                            writer.path("optimize_sweep.png"),
+                            title=f"{plant.name}: objective and constraint against the single tilt angle",
+                            **({"value_label": "required scale s (exact, maximised)", "value_symbol": "s", "log": False}
+                               if by_scale else {"value_label": label}), condition_label=cond_label)
+    src = "projection of the 4-D RMS" if problem.rms_source == "projection" else "3-channel RMS"
+    plots.plot_design_sections(design_sections(problem, designs), writer.path("optimize_sets.png"),
+                               title=f"{plant.name}: RMS ({src}) and the AMS of each design ({', '.join(problem.channels)})")
+    plots.plot_margin_cdf({name: problem.margin_factors(t) for name, t in designs.items()}, writer.path("optimize_cdf.png"),
+                          title=f"{plant.name}: margin factors of all {problem.directions.shape[0]:,} RMS vertices")
+
+
+def report_text(study: DesignStudy) -> str:
+    """The printed report: the paper's table 1 columns with J in three forms, both condition numbers, the
+    exact scales, the grid metrics over all and over distinct vertices, and the paper's values beside them.
+
+    Parameters
+    ----------
+    study : DesignStudy
+        A finished study (:func:`alloc.controllability.design.design_study`).
+
+    Returns
+    -------
+    str
+        Lines of text, no trailing newline.
+    """
+    from ..controllability.design import objective_definition
+    from ..controllability.paper import PAPER_DESIGN_TABLE
+
+    problem, points = study.problem, study.points
+    ds = problem.design_set
+    n, n_hull, n_unique = ds.n_vertices, ds.hull_index.size, ds.unique_index.size
+
+    def num(v: float, fmt: str) -> str:
+        return "-" if v is None or not np.isfinite(v) or v >= 1e12 else format(v, fmt)
+
+    rows, unique_rows = [], []
+    for name in ("initial", "single", "multi"):
+        if name not in points:
+            if name in study.infeasible:
+                rows.append([name, "none feasible"] + ["-"] * 11)
+            continue
+        pt = points[name]
+        paper = PAPER_DESIGN_TABLE.get(name)
+        rows.append([name, " ".join(f"{a:+.1f}" for a in pt.angles_deg), num(pt.cost, ".2f"), num(pt.cost_mean, ".4f"),
+                     num(pt.cost_hull, ".2f"), num(pt.oei_worst_cost, ".2f"), f"{pt.condition_number_scaled:.2f}",
+                     f"{pt.condition_number_force_moment:.2f}", f"{pt.required_scale:.3f}", f"{pt.disturbance_scale:.3f}",
+                     f"{pt.min_margin:.3f}", f"{pt.mean_margin:.3f}", "-" if paper is None else f"J {paper[0]} / cond {paper[1]}"])
+        unique_rows.append([name, num(pt.unique["cost"], ".2f"), f"{pt.unique['min_margin']:.3f}", f"{pt.unique['mean_margin']:.3f}",
+                            f"{pt.unique['failure_percent']:.2f} %", f"{pt.failure_percent:.2f} %"])
+    src = ("projection of the 4-D RMS (" + ", ".join(ds.rms.channels) + ")") if ds.source == "projection" else "3-channel RMS"
+    lines = [
+        (f"plant {problem.plant.name}, design channels {', '.join(problem.channels)}, RMS: {src}, {n:,} vertices "
+         f"({n_unique:,} distinct, {n_hull} on its hull), seed {study.seed}"),
+        f"objective: {objective_definition(problem)}",
+        table_text(rows, ["design", "angles [deg]", f"J ({n:,})", "mean 1/λ", f"J hull ({n_hull})", "J OEI worst", "cond S·B",
+                          "cond F/M", "required scale", "disturbance scale", "min(m)", "mean(m)", "paper (its vehicle)"]),
+        f"over the {n_unique:,} distinct vertices (the grid repeats its poles):",
+        table_text(unique_rows, ["design", f"J ({n_unique:,})", "min(m)", "mean(m)", "failure", f"failure ({n:,})"]),
+        ("J: Σ 1/λ, λ = a_AMS/a_RMS (eq. 2-3); J hull: over the vertices of the RMS's convex hull (the reading comparable "
+         "with the paper's J); cond S·B: rows over the channel scales; cond F/M: thrust [N] / moments [N m] (the paper's "
+         "probable reading); required / disturbance scale: exact containment of D ⊕ M / D in the design's AMS (controllable "
+         "when >= 1); m: eq. 32 on the RMS vertices (sampled)"),
+    ]
+    return "\n".join(lines)

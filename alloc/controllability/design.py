@@ -1,12 +1,15 @@
 """Configuration optimization: rotor tilts that maximise the AMS's coverage of the RMS (Zhang et al. 2021, sections 3, 5).
 
-The RMS is computed once (tilting changes the AMS, not the RMS).  For tilts p,
-the margin factor of RMS vertex i (equation 2) is ``λ_i = a_AMS(p, d_i) /
-a_RMS(d_i)`` along its query direction d_i, and the cost (equation 3) is
-``J(p) = Σ_i 1/λ_i``.  The constraint is the condition number of the
-effectiveness matrix with its rows divided by the channel scales of the
-requirements (so it does not depend on units): ``cond(S B(p)) <= c̄``.
-"""
+The RMS is computed once (tilting changes the AMS, not the RMS); by default
+its vertices are the paper's R³ projection of the 4-D RMS
+(:mod:`alloc.controllability.design_set`).  For tilts p, the margin factor of
+RMS vertex i (equation 2) is ``λ_i = a_AMS(p, d_i) / a_RMS(d_i)`` along its
+query direction d_i, and the cost (equation 3) is ``J(p) = Σ_i 1/λ_i`` over
+the query vertices (or over the vertices of the RMS's hull, ``cost_vertices``).
+The constraint is a condition number of the effectiveness matrix, by default
+with its rows divided by the channel scales of the requirements (so it does
+not depend on units), ``cond(S B(p)) <= c̄``; or of the unscaled thrust/moment
+matrix (``condition_definition="force_moment"``)."""
 
 from __future__ import annotations
 
@@ -20,36 +23,41 @@ from scipy import optimize
 
 from ..aircraft.channels import hover_point
 from ..aircraft.plant import Plant
-from ..aircraft.rotors import effectiveness_matrix
+from ..aircraft.rotors import effectiveness_matrix, force_moment_matrix
 from ..errors import InputError
 from ..geometry import zonotope as zt
 from ..geometry.ams import origin_offsets
+from ..geometry.facet_updates import facets_for_rays
 from ..runtime.executor import MapLike
 from .containment import exact_containment
+from .design_set import CONDITION_DEFINITIONS, COST_VERTICES, DESIGN_N_BETA, design_rms
 from .margins import MarginStats, hover_scale, margins
 from .requirements import Requirements
-from .rms import RMSResult, analyse
+from .rms import RMSResult
 
 __all__ = [
+    "CONDITION_DEFINITIONS",
+    "COST_VERTICES",
     "DEFAULT_CONDITION_LIMIT",
-    "TiltParameterisation",
-    "single_variable",
-    "multi_variable",
-    "mirror_symmetric",
-    "DesignProblem",
+    "DESIGN_N_BETA",
     "DesignPoint",
-    "optimize_single",
-    "optimize_multi",
-    "sweep",
+    "DesignProblem",
+    "DesignStudy",
+    "TiltParameterisation",
     "design_sections",
+    "design_study",
+    "mirror_symmetric",
+    "multi_variable",
+    "optimize_multi",
+    "optimize_single",
+    "single_variable",
+    "sweep",
 ]
 
 #: Default limit of cond(S B): the scaled effectiveness may be at most ten times
 #: more effective in its strongest direction than in its weakest; evtol8's
 #: preliminary design (φ = 5°) has 4.4 and the constraint binds near φ = 20°.
 DEFAULT_CONDITION_LIMIT = 10.0
-#: The 3-channel design grid: 48 x 72 = 3,456 query directions (as the paper's RMS vertices).
-DESIGN_N_BETA = (48, 72)
 #: Cost of a design whose AMS does not contain hover (no finite margin exists).
 INFEASIBLE_COST = 1e12
 
@@ -174,29 +182,54 @@ def mirror_symmetric(plant: Plant, bounds_deg: tuple[float, float] = (-10.0, 50.
     return TiltParameterisation(np.column_stack(columns), np.full(n, np.radians(bounds_deg[0])), np.full(n, np.radians(bounds_deg[1])), tuple(names))
 
 
+def _finite_or_none(value: float) -> float | None:
+    """A figure for JSON: None where the design has no finite value (hover lost: the optimizer's penalty, or inf/NaN)."""
+    return None if not np.isfinite(value) or value >= INFEASIBLE_COST else float(value)
+
+
+#: Why a design's J is null in a report.
+HOVER_LOST_REASON = "hover is not attainable (or the AMS is flat): no finite margin factor"
+
+
 @dataclass(frozen=True)
 class DesignPoint:
-    """A design and its figures of merit: the paper's table 1 columns (``cost`` is the nominal J),
-    and the worst and mean J over the one-rotor-inoperative cases.
+    """A design and its figures of merit: the paper's table 1 columns and what makes them comparable.
 
     Attributes
     ----------
     angles_deg : list of float
         Tilt of each rotor [deg], length n_rotors.
     cost : float
-        Nominal J = Σ 1/λ_i (equation 3) [-]; ``INFEASIBLE_COST`` if hover is not attainable.
+        J = Σ 1/λ_i over every query vertex (equation 3) [-]; ``INFEASIBLE_COST`` if hover is not attainable.
     condition_number : float
-        cond(S B(p)) with the rows of B divided by the channel scales [-].
+        The constrained condition number (the problem's ``condition_definition``) [-].
     failure_percent : float
-        Percentage of RMS directions with a margin below zero [%].
+        Percentage of query vertices with a margin below zero [%].
     min_margin, mean_margin : float
         Smallest and mean margin ``m = (a_AMS - a_RMS) / a_AMS`` (equation 32,
-        :func:`~alloc.controllability.margins.margins`) over the RMS directions [-].
+        :func:`~alloc.controllability.margins.margins`) over the query vertices [-].
     oei_worst_cost, oei_mean_cost : float
-        Worst and mean nominal J over the one-rotor-inoperative cases [-]; NaN if not computed.
+        Worst and mean J (on the objective's vertex set) over the one-rotor-inoperative cases [-]; NaN if not computed.
     disturbance_scale, required_scale : float
         Exact containment scales of D and of D ⊕ M in the design's AMS (0 when
         hover is lost); the design is controllable when ``required_scale >= 1``.
+    cost_mean : float
+        Mean 1/λ over the query vertices [-].
+    cost_hull : float
+        Σ 1/λ over the vertices of the RMS's convex hull [-] (the reading comparable with the paper's J).
+    n_vertices, n_hull_vertices : int
+        Query vertices and hull vertices.
+    condition_number_scaled, condition_number_force_moment : float
+        cond(S B) with the rows divided by the channel scales, and cond of the
+        unscaled thrust/moment effectiveness (T in N; L, M, N in N m) [-].
+    objective_value : float
+        What the optimizer minimises at this design (J on the objective's
+        vertex set, plus the failure term if chosen; or ``-required_scale``).
+    feasible : bool
+        Whether the design meets the condition-number limit and every extra constraint.
+    unique : dict
+        ``n_vertices``, ``cost``, ``mean_margin``, ``min_margin``, ``failure_percent``
+        over the distinct query vertices (the grid repeats its poles).
     """
 
     angles_deg: list[float]
@@ -209,22 +242,60 @@ class DesignPoint:
     oei_mean_cost: float = float("nan")
     disturbance_scale: float = float("nan")
     required_scale: float = float("nan")
+    cost_mean: float = float("nan")
+    cost_hull: float = float("nan")
+    n_vertices: int = 0
+    n_hull_vertices: int = 0
+    condition_number_scaled: float = float("nan")
+    condition_number_force_moment: float = float("nan")
+    objective_value: float = float("nan")
+    feasible: bool = True
+    unique: dict[str, float] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, object]:
-        """JSON-ready: every attribute under its own name."""
-        return {
+        """JSON-ready: every attribute under its own name; a J without a finite value is null with ``cost_reason``."""
+        data: dict[str, object] = {
             "angles_deg": self.angles_deg,
-            "cost": self.cost,
+            "cost": _finite_or_none(self.cost),
+            "cost_mean": _finite_or_none(self.cost_mean),
+            "cost_hull": _finite_or_none(self.cost_hull),
+            "n_vertices": self.n_vertices,
+            "n_hull_vertices": self.n_hull_vertices,
+            "objective_value": _finite_or_none(self.objective_value),
+            "feasible": self.feasible,
             "condition_number": self.condition_number,
+            "condition_number_scaled": self.condition_number_scaled,
+            "condition_number_force_moment": self.condition_number_force_moment,
             "failure_percent": self.failure_percent,
             "min_margin": self.min_margin,
             "mean_margin": self.mean_margin,
-            "oei_worst_cost": self.oei_worst_cost,
-            "oei_mean_cost": self.oei_mean_cost,
+            "oei_worst_cost": _finite_or_none(self.oei_worst_cost),
+            "oei_mean_cost": _finite_or_none(self.oei_mean_cost),
             "disturbance_scale": self.disturbance_scale,
             "required_scale": self.required_scale,
             "controllable": bool(self.required_scale >= 1.0),
+            "unique": {k: (_finite_or_none(v) if k == "cost" else v) for k, v in self.unique.items()},
         }
+        if data["cost"] is None:
+            data["cost_reason"] = HOVER_LOST_REASON
+        if data["oei_worst_cost"] is None and not np.isnan(self.oei_worst_cost):
+            data["oei_reason"] = "a one-rotor-inoperative case loses hover: no finite margin factor"
+        return data
+
+
+def _support_points(points: np.ndarray) -> np.ndarray:
+    """The points whose support function is that of ``points`` (shape (p, k)): their hull's vertices, or all distinct
+    points when they do not span R^k (a flat disturbance set, e.g. a plant without aerodynamics)."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    if points.shape[0] > points.shape[1]:
+        try:
+            return points[ConvexHull(points).vertices]
+        except QhullError:
+            pass
+    return np.unique(points, axis=0)
+
+
 
 
 @dataclass
@@ -235,10 +306,11 @@ class DesignProblem:
     ----------
     plant : Plant
     requirements : Requirements, optional
-        Default: the paper's, in the 3-channel sub-model (n_z, p_dot, r_dot)
-        with 48 x 72 = 3,456 grid directions.
+        The RMS requirements (see :func:`~alloc.controllability.design_set.design_rms`):
+        default the paper's 4-channel RMS (12 x 12 x 24 = 3,456 vertices),
+        projected onto the design's channels.
     condition_limit : float
-        c̄ of ``cond(S B(p)) <= c̄``.
+        c̄ of ``cond <= c̄``.
     extra_constraints : sequence of callables, optional
         Functions of the tilts [rad] that must be <= 0 at a feasible design.
     failure_objective : {None, "worst", "mean"}
@@ -249,6 +321,16 @@ class DesignProblem:
     objective : {"cost", "required_scale"}
         ``"cost"``: minimise :meth:`cost` (the paper's J); ``"required_scale"``:
         maximise the exact required scale of :meth:`scales`.
+    rms_source : {"projection", "three_channel"}
+        The paper's projection of the 4-D RMS (default) or a new RMS in the design's channels.
+    channels : sequence of str, optional
+        The design's channels (default n_z, ṗ, ṙ: the paper's equation 13).
+    cost_vertices : {"query", "hull"}
+        J sums 1/λ over every query vertex (eq. 3, default) or over the vertices of the RMS's convex hull.
+    condition_definition : {"scaled", "force_moment"}
+        The constrained condition number: cond(S B) with S = diag(1 / channel
+        scale) (default, units-free) or cond of the thrust/moment effectiveness
+        (T in N; L, M, N in N m), the paper's probable reading.
     """
 
     plant: Plant
@@ -258,22 +340,15 @@ class DesignProblem:
     failure_objective: str | None = None
     failure_weight: float = 1.0
     objective: str = "cost"
+    rms_source: str = "projection"
+    channels: Sequence[str] | None = None
+    cost_vertices: str = "query"
+    condition_definition: str = "scaled"
     rms: RMSResult = field(init=False)
 
     def __post_init__(self) -> None:
-        if self.requirements is None:
-            self.requirements = Requirements(channels=("n_z", "p_dot", "r_dot"), n_beta=DESIGN_N_BETA)
         if not self.condition_limit > 1:
             raise InputError(f"condition_limit must exceed 1; got {self.condition_limit}")
-        req = self.requirements
-        self.rms = analyse(self.plant, req)
-        self.channels = req.channels
-        self.directions = self.rms.directions
-        self.a_required = self.rms.a_required
-        if np.any(self.a_required <= 0):
-            raise InputError("the RMS has a direction with zero requirement; margin factors are undefined there")
-        self._row_scale = 1.0 / np.array([req.scales[c] for c in self.channels])
-        self._origin = hover_point(self.channels)
         if self.failure_objective not in (None, "worst", "mean"):
             raise InputError(f"failure_objective must be None, 'worst' or 'mean'; got {self.failure_objective!r}")
         if not self.failure_weight >= 0:
@@ -282,20 +357,33 @@ class DesignProblem:
             raise InputError(f"objective must be one of {', '.join(OBJECTIVES)}; got {self.objective!r}")
         if self.objective == "required_scale" and self.failure_objective:
             raise InputError("objective 'required_scale' takes no failure_objective (it is the nominal exact max-min measure)")
-        # The support function of the disturbance points is the support function of their hull's vertices.
-        from scipy.spatial import ConvexHull
-
-        pts = self.rms.disturbance.points
-        self._hull_points = pts[ConvexHull(pts).vertices] if pts.shape[0] > len(self.channels) else pts
-        self._maneuver = np.array([req.maneuver[c] for c in self.channels])
+        if self.cost_vertices not in COST_VERTICES:
+            raise InputError(f"cost_vertices must be one of {', '.join(COST_VERTICES)}; got {self.cost_vertices!r}")
+        if self.condition_definition not in CONDITION_DEFINITIONS:
+            raise InputError(f"condition_definition must be one of {', '.join(CONDITION_DEFINITIONS)}; got {self.condition_definition!r}")
+        self.design_set = design_rms(self.plant, self.requirements, channels=self.channels, source=self.rms_source)
+        ds = self.design_set
+        self.requirements = ds.rms.requirements
+        self.rms = ds.rms
+        self.channels = ds.channels
+        self.directions = ds.directions
+        self.a_required = ds.a_required
+        pick = ds.hull_index if self.cost_vertices == "hull" else slice(None)
+        self._cost_directions = np.ascontiguousarray(self.directions[pick])
+        self._cost_required = self.a_required[pick]
+        self._row_scale = 1.0 / ds.scales
+        self._origin = hover_point(self.channels)
+        self._hull_points = _support_points(ds.disturbance_points)
+        self._maneuver = ds.maneuver
         from .failures import failed_limits, failure_combinations
 
         self.failure_cases = failure_combinations(self.plant, 1) if self.failure_objective else []
         self._failure_limits = [failed_limits(self.plant, f) for f in self.failure_cases]
+        self._last_effectiveness: tuple[bytes, np.ndarray] | None = None
 
     # -------------------------------------------------------------- figures
     def effectiveness(self, tilts: np.ndarray) -> np.ndarray:
-        """B(p) in the problem's channels.
+        """B(p) in the problem's channels (the last one is kept, so the cost and the constraint build it once).
 
         Parameters
         ----------
@@ -307,22 +395,39 @@ class DesignProblem:
         ndarray, shape (k, n_rotors)
             Channel values per unit ``u = ω²`` (see :func:`~alloc.aircraft.rotors.effectiveness_matrix`).
         """
-        return effectiveness_matrix(self.plant, tilts, self.channels)
+        tilts = np.ascontiguousarray(tilts, dtype=float)
+        key = tilts.tobytes()
+        if self._last_effectiveness is None or self._last_effectiveness[0] != key:
+            self._last_effectiveness = (key, effectiveness_matrix(self.plant, tilts, self.channels))
+        return self._last_effectiveness[1]
 
-    def condition_number(self, tilts: np.ndarray) -> float:
-        """cond(S B(p)) with S = diag(1 / channel scale).
+    def condition_number(self, tilts: np.ndarray, definition: str | None = None) -> float:
+        """A condition number of the design: the constrained one (``condition_definition``) unless ``definition`` names another.
 
         Parameters
         ----------
         tilts : ndarray, shape (n_rotors,)
             Rotor tilts [rad].
+        definition : {None, "scaled", "force_moment"}
+            ``"scaled"``: cond(S B), B with its rows divided by the channel
+            scales; ``"force_moment"``: cond of the thrust [N] / moment [N m]
+            effectiveness (:func:`~alloc.aircraft.rotors.force_moment_matrix`).
 
         Returns
         -------
         float
             The 2-norm condition number [-].
         """
+        definition = self.condition_definition if definition is None else definition
+        if definition == "force_moment":
+            return float(np.linalg.cond(force_moment_matrix(self.plant, tilts, self.channels)))
+        if definition != "scaled":
+            raise InputError(f"definition must be one of {', '.join(CONDITION_DEFINITIONS)}; got {definition!r}")
         return float(np.linalg.cond(self._row_scale[:, None] * self.effectiveness(tilts)))
+
+    def condition_numbers(self, tilts: np.ndarray) -> dict[str, float]:
+        """Both condition numbers of :meth:`condition_number` at ``tilts`` [rad], shape (n_rotors,), by definition name."""
+        return {name: self.condition_number(tilts, name) for name in CONDITION_DEFINITIONS}
 
     def attainable(
         self, tilts: np.ndarray, directions: np.ndarray | None = None, limits: tuple[np.ndarray, np.ndarray] | None = None
@@ -357,12 +462,13 @@ class DesignProblem:
             # full-dimensional RMS: count the design as infeasible, never as infinitely good.
             return np.zeros(d.shape[0])
         centre = B @ ((u_max + u_min) / 2.0)
-        facets = zt.zonotope_facets(G, centre - self._origin)
+        # Repeated facets cannot change a ray's exit, so the merge of zonotope_facets is skipped here.
+        normals, raw_offsets = facets_for_rays(G, centre - self._origin)
         size = max(float(np.sum(np.linalg.norm(G, axis=0))), float(np.max(np.abs(centre))), 1e-300)
-        offsets, outside = origin_offsets(facets.offsets, size)  # the same hover test as AttainableMomentSet
+        offsets, outside = origin_offsets(raw_offsets, size)  # the same hover test as AttainableMomentSet
         if outside >= 0:
             return np.zeros(d.shape[0])
-        scale, _ = zt.ray_scale_hrep(facets.normals, offsets, d)
+        scale, _ = zt.ray_scale_hrep(normals, offsets, d)
         return np.where(np.isfinite(scale), scale, 0.0)
 
     def margin_factors(self, tilts: np.ndarray) -> np.ndarray:
@@ -380,8 +486,11 @@ class DesignProblem:
         """
         return self.attainable(tilts) / self.a_required
 
+    def _sum_inverse_factors(self, a: np.ndarray, required: np.ndarray) -> float:
+        return INFEASIBLE_COST if np.any(a <= 0) else float(np.sum(required / a))
+
     def nominal_cost(self, tilts: np.ndarray, limits: tuple[np.ndarray, np.ndarray] | None = None) -> float:
-        """Equation 3: J = Σ 1/λ_i (``INFEASIBLE_COST`` if hover is not attainable).
+        """Equation 3 on the objective's vertex set: J = Σ 1/λ_i (``INFEASIBLE_COST`` if hover is not attainable).
 
         Parameters
         ----------
@@ -393,15 +502,13 @@ class DesignProblem:
         Returns
         -------
         float
-            J [-]; ``INFEASIBLE_COST`` when any RMS direction has a_AMS <= 0.
+            J [-] over every query vertex (``cost_vertices="query"``) or the RMS
+            hull's vertices (``"hull"``); ``INFEASIBLE_COST`` when any has a_AMS <= 0.
         """
-        a = self.attainable(tilts, None, limits)
-        if np.any(a <= 0):
-            return INFEASIBLE_COST
-        return float(np.sum(self.a_required / a))
+        return self._sum_inverse_factors(self.attainable(tilts, self._cost_directions, limits), self._cost_required)
 
     def failure_costs(self, tilts: np.ndarray) -> np.ndarray:
-        """J of every one-rotor-inoperative case, shape (n_rotors,).
+        """J of every one-rotor-inoperative case, shape (n_rotors,), on the objective's vertex set.
 
         The failed sets come from the nominal facets (the subsets without the
         failed rotor, offsets updated: :class:`alloc.geometry.facet_updates.FailureFacetTable`)
@@ -431,9 +538,8 @@ class DesignProblem:
             if f.flat or not f.hover_possible:
                 costs[i] = INFEASIBLE_COST
                 continue
-            scale, _ = zt.ray_scale_hrep(f.normals, f.offsets, self.directions)
-            a = np.where(np.isfinite(scale), scale, 0.0)
-            costs[i] = INFEASIBLE_COST if np.any(a <= 0) else float(np.sum(self.a_required / a))
+            scale, _ = zt.ray_scale_hrep(f.normals, f.offsets, self._cost_directions)
+            costs[i] = self._sum_inverse_factors(np.where(np.isfinite(scale), scale, 0.0), self._cost_required)
         return costs
 
     def cost(self, tilts: np.ndarray) -> float:
@@ -457,7 +563,7 @@ class DesignProblem:
         return j + self.failure_weight * agg
 
     def point(self, tilts: np.ndarray) -> DesignPoint:
-        """The design's figures: nominal J (eq. 3), cond(S B), margins, and the one-rotor-inoperative costs.
+        """The design's figures: J in its three forms, both condition numbers, margins, one-rotor-off J, exact scales.
 
         Parameters
         ----------
@@ -469,20 +575,42 @@ class DesignProblem:
         DesignPoint
             Its ``angles_deg`` are ``tilts`` in degrees.
         """
+        ds = self.design_set
+        a = self.attainable(tilts)
+        lost = bool(np.any(a <= 0))
+        inverse = np.full(a.shape, np.inf) if lost else self.a_required / a
+        m = margins(a, self.a_required)
+        stats = MarginStats.of(m)
+        unique = MarginStats.of(m[ds.unique_index])
         jf = self.failure_costs(tilts)
-        stats = MarginStats.of(margins(self.attainable(tilts), self.a_required))
         d_scale, r_scale = self.scales(tilts)
+        conds = self.condition_numbers(tilts)
         return DesignPoint(
-            [float(v) for v in np.degrees(tilts)],
-            self.nominal_cost(tilts),
-            self.condition_number(tilts),
-            stats.failure_percent,
-            stats.min_margin,
-            stats.mean_margin,
-            float(np.max(jf)),
-            float(np.mean(jf)),
-            d_scale,
-            r_scale,
+            angles_deg=[float(v) for v in np.degrees(tilts)],
+            cost=INFEASIBLE_COST if lost else float(np.sum(inverse)),
+            condition_number=self.condition_number(tilts),
+            failure_percent=stats.failure_percent,
+            min_margin=stats.min_margin,
+            mean_margin=stats.mean_margin,
+            oei_worst_cost=float(np.max(jf)),
+            oei_mean_cost=float(np.mean(jf)),
+            disturbance_scale=d_scale,
+            required_scale=r_scale,
+            cost_mean=INFEASIBLE_COST if lost else float(np.mean(inverse)),
+            cost_hull=INFEASIBLE_COST if lost else float(np.sum(inverse[ds.hull_index])),
+            n_vertices=int(a.size),
+            n_hull_vertices=int(ds.hull_index.size),
+            condition_number_scaled=conds["scaled"],
+            condition_number_force_moment=conds["force_moment"],
+            objective_value=self.objective_value(tilts),
+            feasible=self.feasible(tilts),
+            unique={
+                "n_vertices": int(ds.unique_index.size),
+                "cost": INFEASIBLE_COST if lost else float(np.sum(inverse[ds.unique_index])),
+                "mean_margin": unique.mean_margin,
+                "min_margin": unique.min_margin,
+                "failure_percent": unique.failure_percent,
+            },
         )
 
     def scales(self, tilts: np.ndarray) -> tuple[float, float]:
@@ -602,12 +730,20 @@ def _optimize(
     with warnings.catch_warnings():
         # trust-constr's polish warns when its quasi-Newton update sees a locally linear cost
         warnings.filterwarnings("ignore", message="delta_grad == 0.0", category=UserWarning)
+        # An infeasible search is reported by design_study (DesignStudy.infeasible), not by scipy's warnings.
+        warnings.filterwarnings("ignore", message="differential evolution didn't find a solution satisfying", category=UserWarning)
+        warnings.filterwarnings("ignore", message="Singular Jacobian matrix", category=UserWarning)
         res = _run_de(problem, param, bounds, seed=seed, x0=x0, maxiter=maxiter, popsize=popsize, map=map)
     x = np.clip(res.x, param.lower_rad, param.upper_rad)  # DE's polish may step a hair outside
     if x0 is not None and problem.feasible(param.tilts(x0)):
         if not problem.feasible(param.tilts(x)) or problem.objective_value(param.tilts(x0)) < problem.objective_value(param.tilts(x)):
             x = np.asarray(x0, float)
     return x
+
+
+def _start(param: TiltParameterisation, tilts: np.ndarray) -> np.ndarray:
+    """The variables closest to ``tilts`` (least squares), clipped to the bounds."""
+    return np.clip(np.linalg.lstsq(param.pattern, np.asarray(tilts, float), rcond=None)[0], param.lower_rad, param.upper_rad)
 
 
 def optimize_single(
@@ -626,7 +762,9 @@ def optimize_single(
         Seed of the differential evolution; the same seed gives the same tilts.
     param : TiltParameterisation, optional
         Default :func:`single_variable` of the problem's plant; a one-variable
-        parameterisation also starts from φ = 5°.
+        parameterisation also starts from the plant's tilts projected onto it
+        (φ = 5° for evtol8), and the result is no worse than that start when
+        the start is feasible.
     map : callable, optional
         Map-like callable for the populations (see above).
 
@@ -636,7 +774,7 @@ def optimize_single(
         The optimal tilts [rad].
     """
     param = single_variable(problem.plant) if param is None else param
-    x0 = np.radians([5.0]) if param.n_vars == 1 else None
+    x0 = _start(param, problem.plant.tilts_rad) if param.n_vars == 1 else None
     x = _optimize(problem, param, seed=seed, x0=x0, maxiter=200, popsize=20, map=map)
     return param.tilts(x)
 
@@ -682,7 +820,7 @@ def optimize_multi(
     x0 = None
     if start_tilts is not None:
         starts = [np.asarray(start_tilts, float)] if np.ndim(start_tilts) == 1 else [np.asarray(t, float) for t in start_tilts]
-        candidates = [np.clip(np.linalg.lstsq(param.pattern, t, rcond=None)[0], param.lower_rad, param.upper_rad) for t in starts]
+        candidates = [_start(param, t) for t in starts]
         feasible = [c for c in candidates if problem.feasible(param.tilts(c))] or candidates
         x0 = min(feasible, key=lambda c: problem.objective_value(param.tilts(c)))
     x = _optimize(problem, param, seed=seed, x0=x0, maxiter=maxiter, popsize=12, map=map)
@@ -713,19 +851,25 @@ def design_sections(problem: DesignProblem, designs: dict[str, np.ndarray], n_an
     from .rms import plane_sections
 
     out = []
-    for sec in plane_sections(problem.rms, n_angles):
-        i, j = (problem.channels.index(c) for c in sec["pair"])
-        d = np.zeros((n_angles, len(problem.channels)))
-        d[:, i], d[:, j] = sec["directions"][:, 0], sec["directions"][:, 1]
-        full = {name: problem.attainable(t, d) for name, t in designs.items()}
-        out.append(
-            {
-                "pair": sec["pair"],
-                "directions": sec["directions"],
-                "a_required": sec["a_disturbance"] + sec["a_maneuver"],
-                "a_attainable": full,
-            }
-        )
+    if problem.rms_source == "three_channel":
+        for sec in plane_sections(problem.rms, n_angles):
+            i, j = (problem.channels.index(c) for c in sec["pair"])
+            d = np.zeros((n_angles, len(problem.channels)))
+            d[:, i], d[:, j] = sec["directions"][:, 0], sec["directions"][:, 1]
+            out.append({"pair": sec["pair"], "directions": sec["directions"], "a_required": sec["a_disturbance"] + sec["a_maneuver"],
+                        "a_attainable": {name: problem.attainable(t, d) for name, t in designs.items()}})
+        return out
+    # A projected RMS is the hull of its projected vertices: cut that hull.
+    ds, k = problem.design_set, len(problem.channels)
+    theta = np.linspace(0.0, 2.0 * np.pi, n_angles, endpoint=False)
+    for i in range(k):
+        for j in range(i + 1, k):
+            d2 = np.column_stack([ds.scales[i] * np.cos(theta), ds.scales[j] * np.sin(theta)])
+            d2 /= np.linalg.norm(d2, axis=1)[:, None]
+            d = np.zeros((n_angles, k))
+            d[:, i], d[:, j] = d2[:, 0], d2[:, 1]
+            out.append({"pair": (problem.channels[i], problem.channels[j]), "directions": d2, "a_required": ds.required_along(d),
+                        "a_attainable": {name: problem.attainable(t, d) for name, t in designs.items()}})
     return out
 
 
@@ -759,6 +903,10 @@ class DesignStudy:
         Its variables.
     seconds : dict of str to float
         Wall time of each stage (``one_cost_evaluation``: mean of 50).
+    infeasible : dict of str to str
+        The optimization stages (``single``, ``multi``) that found no design
+        meeting the constraints, each with the reason; such a stage has no
+        entry in ``designs`` and ``points``.
     """
 
     problem: DesignProblem
@@ -772,30 +920,109 @@ class DesignStudy:
     mirror_symmetric: np.ndarray | None
     mirror_names: tuple[str, ...]
     seconds: dict[str, float]
+    infeasible: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def feasible(self) -> bool:
+        """Whether every requested optimization stage found a design that meets the constraints."""
+        return not self.infeasible
 
     def to_dict(self) -> dict[str, object]:
-        """JSON-ready: the study's settings, the sweep, each design's figures and the definitions."""
+        """JSON-ready: the study's settings, the sweep, each design's figures and the definitions.
+
+        A stage without a feasible design is null, with its reason under ``infeasible``;
+        sweep angles where hover is lost have a null ``sweep_cost``.
+        """
         problem, req = self.problem, self.problem.requirements
         data: dict[str, object] = {"plant": problem.plant.name, "channels": list(problem.channels),
+                                   "rms_source": problem.rms_source, "rms": problem.design_set.to_dict(),
                                    "n_rms_directions": int(problem.directions.shape[0]),
+                                   "objective": problem.objective, "cost_vertices": problem.cost_vertices,
                                    "failure_objective": problem.failure_objective, "failure_weight": problem.failure_weight,
-                                   "direction_kind": req.directions, "condition_limit": problem.condition_limit, "seed": self.seed,
+                                   "direction_kind": req.directions, "condition_limit": problem.condition_limit,
+                                   "condition_constrained": problem.condition_definition, "seed": self.seed,
                                    "requirements": req.to_dict(),
-                                   "sweep_deg": self.sweep_deg, "sweep_cost": self.sweep_cost, "sweep_condition": self.sweep_condition}
+                                   "sweep_deg": self.sweep_deg,
+                                   "sweep_cost": [_finite_or_none(v) if self.problem.objective == "cost" else float(v) for v in self.sweep_cost],
+                                   "sweep_condition": self.sweep_condition,
+                                   "feasible": self.feasible, "infeasible": dict(self.infeasible)}
         if self.mirror_symmetric is not None:
             data["mirror_symmetric"] = problem.point(self.mirror_symmetric).to_dict() | {"variables": list(self.mirror_names)}
-        for name, pt in self.points.items():
-            data[name] = pt.to_dict()
+        for name in ("initial", "single", "multi"):
+            if name in self.points:
+                data[name] = self.points[name].to_dict()
+            elif name in self.infeasible:
+                data[name] = None
         data["seconds"] = self.seconds
-        data["objective"] = problem.objective
-        data["cost_definition"] = "J = sum over RMS vertices of 1/lambda, lambda = a_AMS/a_RMS (eq. 2-3)"
-        data["scale_definition"] = ("required_scale: largest s with s*(D + M) inside the design's AMS (every disturbance point "
-                                    "with every maneuver corner, exact); disturbance_scale: the same for D alone")
-        data["condition_definition"] = "cond(S B), B rows divided by the requirements' channel scales"
+        data["definitions"] = DEFINITIONS | {"objective_value": objective_definition(problem)}
         return data
 
 
-def design_study(problem: DesignProblem, *, mode: str = "both", seed: int = 0, map: MapLike | None = None) -> DesignStudy:
+#: What each figure of a design in ``optimize.json`` means.
+DEFINITIONS: dict[str, str] = {
+    "cost": "J = sum over the query vertices of 1/lambda, lambda = a_AMS/a_RMS (eq. 2-3); null when hover is not attainable",
+    "cost_mean": "mean over the query vertices of 1/lambda",
+    "cost_hull": "sum of 1/lambda over the n_hull_vertices vertices of the convex hull of the RMS vertex set "
+                 "(the reading comparable with the paper's table 1)",
+    "unique": "the metrics over the distinct query vertices (the eq. 20-24 grid repeats its poles)",
+    "condition_number": "the constrained one (condition_constrained)",
+    "condition_number_scaled": "cond(S B), B rows divided by the requirements' channel scales (units-free)",
+    "condition_number_force_moment": "cond of the unscaled effectiveness: thrust T [N] and moments L, M, N [N m] per unit omega^2",
+    "required_scale": "largest s with s*(D + M) inside the design's AMS (every disturbance point with every maneuver "
+                      "corner, exact); disturbance_scale: the same for D alone",
+    "oei_worst_cost": "worst J (on the objective's vertex set) over the one-rotor-inoperative cases; oei_mean_cost: their mean",
+    "rms_source": "projection: the n_z, p_dot, r_dot coordinates of the vertices of the 4-D RMS (the paper's R^3 projection); "
+                  "three_channel: an RMS built in the design's channels on its own grid",
+}
+
+
+def objective_definition(problem: DesignProblem) -> str:
+    """What the optimizer of ``problem`` minimises, in words (for every output).
+
+    Parameters
+    ----------
+    problem : DesignProblem
+
+    Returns
+    -------
+    str
+        E.g. ``"J over the hull vertices + 1 x worst one-rotor-inoperative J, under cond(S B) <= 10"``.
+    """
+    if problem.objective == "required_scale":
+        text = "-required_scale (the exact required scale, maximised)"
+    else:
+        where = "the RMS hull's vertices" if problem.cost_vertices == "hull" else "every query vertex"
+        text = f"J = sum of 1/lambda over {where}"
+        if problem.failure_objective:
+            text += f" + {problem.failure_weight:g} x {problem.failure_objective} one-rotor-inoperative J"
+    cond = "cond(S B)" if problem.condition_definition == "scaled" else "cond(B_force_moment)"
+    return f"{text}, under {cond} <= {problem.condition_limit:g}"
+
+
+def _infeasibility(problem: DesignProblem, tilts: np.ndarray) -> str:
+    """Why the best design a search found violates the constraints (names each violated one)."""
+    parts = []
+    c = problem.condition_number(tilts)
+    if c > problem.condition_limit * (1 + 1e-9):
+        name = "cond(S B)" if problem.condition_definition == "scaled" else "cond(B_force_moment)"
+        parts.append(f"{name} = {c:.4g} > limit {problem.condition_limit:g} at the best design found")
+    for i, g in enumerate(problem.extra_constraints):
+        v = g(tilts)
+        if v > 1e-9:
+            parts.append(f"extra constraint {i} = {v:.4g} > 0")
+    if not parts:
+        parts.append("hover is not attainable at the best design found")
+    return "no feasible design: " + "; ".join(parts)
+
+
+def design_study(
+    problem: DesignProblem,
+    *,
+    mode: str = "both",
+    seed: int = 0,
+    map: MapLike | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> DesignStudy:
     """Run the configuration study: sweep the single angle, then the single- and/or multi-variable optima.
 
     The multi-variable search is seeded by a mirror-symmetric stage, itself
@@ -811,10 +1038,14 @@ def design_study(problem: DesignProblem, *, mode: str = "both", seed: int = 0, m
         Seed of every differential-evolution run.
     map : callable, optional
         Map-like callable (``map(func, iterable)``) for the DE populations.
+    progress : callable, optional
+        Called with a one-line description as each stage starts.
 
     Returns
     -------
     DesignStudy
+        A stage whose best design violates a constraint or loses hover is
+        left out of ``designs`` and named, with its reason, in ``infeasible``.
     """
     if mode not in STUDY_MODES:
         raise InputError(f"mode must be one of {', '.join(STUDY_MODES)}; got {mode!r}")
@@ -824,28 +1055,50 @@ def design_study(problem: DesignProblem, *, mode: str = "both", seed: int = 0, m
     seconds: dict[str, float] = {}
     plant = problem.plant
     initial = plant.tilts_rad
+    problem.objective_value(initial)  # loads any compiled kernel before the clock starts
     t0 = clock()
     for _ in range(50):
         problem.objective_value(initial)
     seconds["one_cost_evaluation"] = (clock() - t0) / 50
     designs = {"initial": initial}
+    _stage(progress, "sweep of the single angle")
     t0 = clock()
     angles, costs, conds = sweep(problem, single_variable(plant))
     seconds["sweep"] = clock() - t0
     symmetric, names = None, ()
+    infeasible: dict[str, str] = {}
+    found: dict[str, np.ndarray] = {}
+
+    def accept(name: str, tilts: np.ndarray) -> None:
+        # A reported optimum meets the constraints and keeps hover; otherwise the stage says why it has none.
+        found[name] = tilts
+        if problem.feasible(tilts) and np.all(problem.attainable(tilts) > 0):
+            designs[name] = tilts
+        else:
+            infeasible[name] = _infeasibility(problem, tilts)
+
     if mode in ("single", "both"):
+        _stage(progress, "single-variable optimum (differential evolution)")
         t0 = clock()
-        designs["single"] = optimize_single(problem, seed=seed, map=map)
+        accept("single", optimize_single(problem, seed=seed, map=map))
         seconds["single"] = clock() - t0
     if mode in ("multi", "both"):
+        _stage(progress, "mirror-symmetric optimum (seeds the multi-variable search)")
         t0 = clock()
         mirror = mirror_symmetric(plant)
-        starts = [initial] + ([designs["single"]] if "single" in designs else [])
+        starts = [initial] + ([found["single"]] if "single" in found else [])
         symmetric = optimize_multi(problem, seed=seed, param=mirror, start_tilts=starts, map=map)
         names = tuple(mirror.names)
         seconds["mirror_symmetric"] = clock() - t0
+        _stage(progress, "multi-variable optimum (differential evolution)")
         t0 = clock()
-        designs["multi"] = optimize_multi(problem, seed=seed, start_tilts=[symmetric] + starts[1:], map=map)
+        accept("multi", optimize_multi(problem, seed=seed, start_tilts=[symmetric] + starts[1:], map=map))
         seconds["multi"] = clock() - t0
+    _stage(progress, "figures of each design (exact scales, one-rotor-inoperative J)")
     points = {name: problem.point(t) for name, t in designs.items()}
-    return DesignStudy(problem, mode, int(seed), designs, points, angles, costs, conds, symmetric, names, seconds)
+    return DesignStudy(problem, mode, int(seed), designs, points, angles, costs, conds, symmetric, names, seconds, infeasible)
+
+
+def _stage(progress: Callable[[str], None] | None, text: str) -> None:
+    if progress is not None:
+        progress(text)
