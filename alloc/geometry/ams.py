@@ -8,7 +8,7 @@ from functools import cached_property
 import numpy as np
 
 from .._validate import as_directions, as_finite_float, as_matrix, as_points, as_vector
-from ..errors import BoundsError, InputError, OriginOutsideError, ShapeError
+from ..errors import BoundsError, InputError, OriginOutsideError, SetTooLargeError, ShapeError
 from . import zonotope as zt
 
 __all__ = ["AttainableMomentSet", "origin_offsets", "ORIGIN_TOL", "ZERO_OFFSET_TOL"]
@@ -156,6 +156,19 @@ class AttainableMomentSet:
                 f"(the set is flat: rank {r} < {k}); expected a point B u with u_min <= u <= u_max"
             )
         complement = np.linalg.svd(np.eye(k) - Q @ Q.T)[0][:, : k - r] if r < k else np.zeros((k, 0))
+        self._too_large = None
+        n_facets, peak = zt.facet_build_estimate(r, self.m)
+        limit = zt.facet_memory_limit()
+        if r >= 2 and peak > limit:
+            # Too many facets to build: keep the set usable by LP methods, check hover by an LP instead.
+            self._too_large = (
+                f"the set's H-representation has up to {n_facets:,} facets (2 C({self.m}, {r - 1})), about "
+                f"{peak / 1e9:.3g} GB to build, over the limit of {limit / 1e9:.3g} GB (ALLOC_FACET_MEMORY_LIMIT); "
+                "use an LP method (method='lp:highs', or 'auto'), or fewer effectors or channels"
+            )
+            self._check_origin_by_lp()
+            self._reduced = self._normals = self._offsets = None
+            return
         if r == 0:
             reduced = zt.ZonotopeFacets(np.zeros((0, 0)), np.zeros(0), np.zeros((0, self.m), dtype=np.int8))
         else:
@@ -174,6 +187,27 @@ class AttainableMomentSet:
         offsets = np.concatenate([reduced.offsets, np.zeros(2 * (k - r))])
         self._normals = _readonly(normals)
         self._offsets = _readonly(offsets)
+
+    def _check_origin_by_lp(self) -> None:
+        """Raise OriginOutsideError unless some u_min <= u <= u_max has B u = origin (HiGHS, rows scaled by the set's size)."""
+        from scipy.optimize import linprog
+
+        res = linprog(np.zeros(self.m), A_eq=self._B / self._size, b_eq=self._origin / self._size,
+                      bounds=np.column_stack([self._u_min, self._u_max]), method="highs")
+        if res.status != 0:
+            raise OriginOutsideError(
+                "origin lies outside the set: a linear program finds no u_min <= u <= u_max with B u = origin "
+                f"({res.message.strip()}); expected a point B u with u_min <= u <= u_max"
+            )
+
+    def _facets_built(self) -> None:
+        if self._too_large is not None:
+            raise SetTooLargeError(self._too_large)
+
+    @property
+    def facets_available(self) -> bool:
+        """Whether the closed-form facets were built (False past the memory limit: only LP methods apply)."""
+        return self._too_large is None
 
     # ------------------------------------------------------------- attributes
     @property
@@ -234,21 +268,25 @@ class AttainableMomentSet:
     @property
     def normals(self) -> np.ndarray:
         """Unit facet normals, shape (F, k): ``normals @ (x - origin) <= offsets``."""
+        self._facets_built()
         return self._normals
 
     @property
     def offsets(self) -> np.ndarray:
         """Facet offsets, shape (F,), relative to ``origin``: ``normals @ (x - origin) <= offsets``."""
+        self._facets_built()
         return self._offsets
 
     @property
     def n_facets(self) -> int:
         """Number of facets (in range(B); the equality rows of a flat set not counted)."""
+        self._facets_built()
         return int(self._reduced.normals.shape[0])
 
     @property
     def facets(self) -> zt.ZonotopeFacets:
         """Facets in reduced coordinates (``basis.T @ (x - origin)``), with each facet's generator signs."""
+        self._facets_built()
         return self._reduced
 
     @property
@@ -258,7 +296,8 @@ class AttainableMomentSet:
 
     def __repr__(self) -> str:
         flat = f", flat (rank {self.rank})" if self.is_flat else ""
-        return f"AttainableMomentSet(k={self.k}, m={self.m}, facets={self.n_facets}{flat})"
+        facets = self.n_facets if self.facets_available else "not built (too many)"
+        return f"AttainableMomentSet(k={self.k}, m={self.m}, facets={facets}{flat})"
 
     # ---------------------------------------------------------------- queries
     @cached_property
@@ -316,5 +355,6 @@ class AttainableMomentSet:
         tol = ORIGIN_TOL * self._size if tol is None else as_finite_float(tol, "tol")
         if tol < 0:
             raise InputError(f"tol must be non-negative; got {tol}")
+        self._facets_built()
         violation = (pts - self._origin) @ self._normals.T - self._offsets
         return np.all(violation <= tol, axis=1)

@@ -30,6 +30,9 @@ __all__ = [
     "allocate_on_facets",
     "ray_scale_hrep",
     "ray_scale_hrep_numpy",
+    "facet_build_estimate",
+    "facet_memory_limit",
+    "FACET_MEMORY_LIMIT",
 ]
 
 #: Relative size below which a generalized cross product counts as zero.
@@ -155,6 +158,58 @@ def zonotope_facets(G: np.ndarray, c: np.ndarray) -> ZonotopeFacets:
     in_facet = members | (np.abs(proj) <= IN_FACET_TOL * np.maximum(lengths, np.finfo(float).tiny))
     signs = np.where(in_facet, 0, np.sign(proj)).astype(np.int8)
     return ZonotopeFacets(normals, offsets, signs)
+
+
+#: Default limit of the memory a closed-form facet build may take [bytes] (override: ``ALLOC_FACET_MEMORY_LIMIT``).
+FACET_MEMORY_LIMIT = 2 * 1024**3
+
+
+def facet_build_estimate(rank: int, m: int) -> tuple[int, int]:
+    """Facets of a zonotope with ``m`` generators spanning R^rank, and the peak memory of building them.
+
+    Parameters
+    ----------
+    rank : int
+        Dimension r of the set (>= 1).
+    m : int
+        Number of generators.
+
+    Returns
+    -------
+    n_facets : int
+        ``2 C(m, r - 1)``: an upper bound (coplanar generators merge some).
+    peak_bytes : int
+        Estimated peak memory of :func:`zonotope_facets` [bytes]: the subset
+        table, the stacked generator minors, the normals, the generator
+        projections (F x m) and the sort keys, per subset.
+    """
+    if rank <= 1:
+        return 2, 64 * (m + 1)
+    n = comb(m, rank - 1)
+    per_subset = 100 + 8 * (rank - 1) + 8 * rank * (rank - 1) + 48 * rank + 20 * m + 16 * (rank + 1) + 32
+    return 2 * n, n * per_subset
+
+
+def facet_memory_limit() -> int:
+    """The memory limit of a closed-form facet build [bytes]: ``ALLOC_FACET_MEMORY_LIMIT`` if set, else :data:`FACET_MEMORY_LIMIT`.
+
+    Raises
+    ------
+    InputError
+        If the variable is set but is not a positive number of bytes.
+    """
+    import os
+
+    text = os.environ.get("ALLOC_FACET_MEMORY_LIMIT")
+    if text is None:
+        return FACET_MEMORY_LIMIT
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not np.isfinite(value) or value <= 0:
+        raise InputError(f"ALLOC_FACET_MEMORY_LIMIT must be a positive number of bytes (e.g. 8e9); got {text!r}")
+    return int(value)
 
 
 @lru_cache(maxsize=64)

@@ -29,6 +29,8 @@ __all__ = [
     "RayResult",
     "available_methods",
     "check_method",
+    "resolve_method",
+    "AUTO_METHOD",
     "boundary_scale",
     "solve_rays",
 ]
@@ -66,6 +68,31 @@ def available_methods() -> tuple[str, ...]:
     return GEOMETRIC_METHODS + lp.available_lp_methods()
 
 
+#: The method that picks per set: ``"hrep"`` when the closed-form facets fit in memory, else ``"lp:highs"``.
+AUTO_METHOD = "auto"
+
+
+def resolve_method(ams: AttainableMomentSet, method: object) -> str:
+    """The method that will run: ``method`` itself, or for ``"auto"`` the fastest exact method this set allows.
+
+    Parameters
+    ----------
+    ams : AttainableMomentSet
+    method : str
+        ``"auto"`` or one of :data:`ALL_METHODS`.
+
+    Returns
+    -------
+    str
+        ``"hrep"`` (vectorised closed-form facets) when the set's facets were
+        built, ``"lp:highs"`` (one LP per direction) when they exceed the
+        memory limit (:func:`alloc.geometry.zonotope.facet_memory_limit`).
+    """
+    if method == AUTO_METHOD:
+        return "hrep" if ams.facets_available else "lp:highs"
+    return check_method(method)
+
+
 def check_method(method: object) -> str:
     """Return ``method`` if it is a known method name, else raise :class:`UnknownMethodError`."""
     return get_method(method).name
@@ -75,7 +102,7 @@ def solve_rays(
     ams: AttainableMomentSet,
     directions: object,
     *,
-    method: str = "hrep",
+    method: str = AUTO_METHOD,
     warm_start: bool = True,
     progress: Callable[[int], None] | None = None,
 ) -> RayResult:
@@ -87,7 +114,9 @@ def solve_rays(
     directions : array_like, shape (n, k) or (k,)
         Query directions; need not be unit length (λ is in units of each row's length).
     method : str
-        One of :data:`ALL_METHODS`.
+        ``"auto"`` (default: ``"hrep"``, or ``"lp:highs"`` for a set whose
+        facets exceed the memory limit; see :func:`resolve_method`) or one of
+        :data:`ALL_METHODS`.
     warm_start : bool
         For ``"lp:highs"``: keep the basis between directions (hot start);
         False starts every LP cold.  Ignored by the other methods.
@@ -101,6 +130,7 @@ def solve_rays(
     """
     if not isinstance(ams, AttainableMomentSet):
         raise InputError(f"ams must be an AttainableMomentSet; got {type(ams).__name__}")
+    method = resolve_method(ams, method)
     record = get_method(method)
     d = as_directions(directions, ams.k)
     n = d.shape[0]
@@ -132,7 +162,7 @@ def solve_rays(
     return RayResult(method, scale, status.astype(str), u, seconds)
 
 
-def boundary_scale(ams: AttainableMomentSet, directions: object, *, method: str = "hrep") -> np.ndarray:
+def boundary_scale(ams: AttainableMomentSet, directions: object, *, method: str = AUTO_METHOD) -> np.ndarray:
     """Largest λ >= 0 with ``ams.origin + λ d`` in the set, for each row d of ``directions``.
 
     Parameters
@@ -142,7 +172,8 @@ def boundary_scale(ams: AttainableMomentSet, directions: object, *, method: str 
     directions : array_like, shape (n, k) or (k,)
         Query directions, one per row; need not be unit length.
     method : str
-        ``"hrep"`` (default; vectorised over the closed-form facets),
+        ``"auto"`` (default: ``"hrep"`` when the set's facets fit in memory,
+        else ``"lp:highs"``), ``"hrep"`` (vectorised over the closed-form facets),
         ``"triangles"`` (the paper's rotated-triangle solver, k = 3),
         ``"qhull"`` (facets from qhull on the 2^m corners), or an LP method:
         ``"lp:highs"``, ``"lp:clarabel"``, ``"cvxpy:HIGHS"``,
