@@ -214,3 +214,27 @@ def test_helpers_validate_and_agree():
     pts = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [1.0, 1.0], [0.5, 0.5], [1.0, 1.0 + 1e-15]])
     assert list(unique_rows(pts, np.ones(2))) == [0, 1, 2, 3, 4]
     assert list(hull_vertex_rows(pts, np.ones(2))) == [0, 1, 2, 3]
+
+
+def _readme_row(label: str) -> list[str]:
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[2] / "README.md").read_text(encoding="utf-8")
+    section = text[text.index("## Tilt optimization on evtol8"):text.index("### Comparison with the paper")]
+    for line in section.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if cells and cells[0] == label:
+            return cells
+    raise AssertionError(f"README has no row {label!r}")
+
+
+def test_readme_design_table_is_what_the_code_computes(problem):
+    """The README's initial and single-variable rows, every printed digit, from this code (the multi row needs a 30 s search)."""
+    from alloc.controllability.design import optimize_single
+
+    for label, tilts in (("initial", EVTOL.tilts_rad), ("single variable", optimize_single(problem, seed=0))):
+        pt = problem.point(tilts)
+        expected = [f"{pt.cost:.2f}", f"{pt.cost_mean:.4f}", f"{pt.cost_hull:.2f}", f"{pt.oei_worst_cost:.2f}",
+                    f"{pt.condition_number_scaled:.2f}", f"{pt.condition_number_force_moment:.2f}", f"{pt.required_scale:.3f}",
+                    f"{pt.min_margin:.3f}", f"{pt.mean_margin:.3f}", f"{pt.unique['cost']:.2f}"]
+        assert _readme_row(label)[2:] == expected, label
