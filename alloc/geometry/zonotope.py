@@ -86,7 +86,13 @@ def _generalized_cross(vectors: np.ndarray) -> np.ndarray:
     if r == 2:
         return np.stack([vectors[:, 1, 0], -vectors[:, 0, 0]], axis=1)
     if r == 3:
-        return np.cross(vectors[:, :, 0], vectors[:, :, 1])
+        # np.cross's own products and differences, without its axis handling (a third of a design cost J)
+        a, b = vectors[:, :, 0], vectors[:, :, 1]
+        out = np.empty((n, 3))
+        out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+        out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+        out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+        return out
     out = np.empty((n, r))
     rows = np.arange(r)
     for i in range(r):

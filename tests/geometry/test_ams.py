@@ -172,3 +172,12 @@ def test_set_is_read_only():
         ams.normals[0, 0] = 1.0
     with pytest.raises(AttributeError):
         ams.B = np.eye(3)
+
+
+def test_generalized_cross_in_3d_is_numpys_cross_bit_for_bit():
+    """The r = 3 fast path computes np.cross's products and differences exactly (facets, hence every λ, unchanged)."""
+    from alloc.geometry.zonotope import _generalized_cross
+
+    rng = np.random.default_rng(0)
+    v = rng.normal(size=(20000, 3, 2)) * 10.0 ** rng.uniform(-8, 8, size=(20000, 1, 1))
+    assert np.array_equal(_generalized_cross(v), np.cross(v[:, :, 0], v[:, :, 1]))
