@@ -144,6 +144,16 @@ def lp_ray_cases() -> list[object]:
     return [_param("rays", k, m, n, method) for k, m in SHAPES for n in LP_N for method in LP_METHODS]
 
 
+#: Batch sizes of the like-for-like benchmarks (set built inside every timed call).
+SETUP_N: tuple[int, ...] = (1, 100)
+
+
+def setup_ray_cases() -> list[object]:
+    """``pytest.param(k, m, n, method)`` for the benchmarks that build the set in every call, ids like ``k3-m8-n1-qhull``."""
+    return [_param("setup", k, m, n, method) for k, m in SHAPES for n in SETUP_N
+            for method in (*geometric_methods(k), "lp:highs")]
+
+
 def allocation_cases() -> list[object]:
     """``pytest.param(k, m, n, method)`` for the direct-allocation benchmarks (geometric and every LP)."""
     cases = []

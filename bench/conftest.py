@@ -32,10 +32,10 @@ class References:
     ) -> None:
         self._sets = sets
         self._directions = directions
-        self._cache: dict[tuple[int, int, int], tuple[np.ndarray, np.ndarray]] = {}
+        self._cache: dict[tuple[int, int, int, str], tuple[np.ndarray, np.ndarray]] = {}
 
-    def get(self, k: int, m: int, n: int) -> tuple[np.ndarray, np.ndarray]:
-        """Checked row indices of an n-batch and their reference λ.
+    def get(self, k: int, m: int, n: int, method: str | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Checked row indices of an n-batch and their reference λ, from a method other than the one checked.
 
         Parameters
         ----------
@@ -43,20 +43,24 @@ class References:
             Shape of the set.
         n : int
             Batch size.
+        method : str, optional
+            The method being checked: ``lp:highs`` is checked against ``hrep``
+            (never against itself), every other method against ``lp:highs``.
 
         Returns
         -------
         idx : ndarray of int, shape (c,)
             ``check_indices(n)``, c <= ``CHECK_N``.
         lam : ndarray, shape (c,)
-            λ of rows ``idx`` by ``lp:highs``, all finite.
+            λ of rows ``idx`` by the reference method, all finite.
         """
-        key = (k, m, n)
+        reference = "hrep" if method == REFERENCE else REFERENCE
+        key = (k, m, n, reference)
         if key not in self._cache:
             idx = check_indices(n)
-            lam = alloc.boundary_scale(self._sets[(k, m)], self._directions[k][idx], method=REFERENCE)
+            lam = alloc.boundary_scale(self._sets[(k, m)], self._directions[k][idx], method=reference)
             if not np.all(np.isfinite(lam)):
-                raise RuntimeError(f"reference {REFERENCE} failed on k={k}, m={m}, n={n}")
+                raise RuntimeError(f"reference {reference} failed on k={k}, m={m}, n={n}")
             self._cache[key] = (idx, lam)
         return self._cache[key]
 

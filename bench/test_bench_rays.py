@@ -15,7 +15,7 @@ from pytest_benchmark.fixture import BenchmarkFixture
 import alloc
 from alloc import AttainableMomentSet
 
-from ._cases import assert_scale_matches, geometric_ray_cases, lp_ray_cases, rounds, run_benchmark
+from ._cases import assert_scale_matches, geometric_ray_cases, lp_ray_cases, rounds, run_benchmark, setup_ray_cases
 from .conftest import References
 
 
@@ -38,7 +38,7 @@ def test_rays_geometric(
     """
     ams = bench_sets[(k, m)]
     d = directions[k][:n]
-    idx, ref = references.get(k, m, n)
+    idx, ref = references.get(k, m, n, method)
     assert_scale_matches(alloc.boundary_scale(ams, d, method=method)[idx], ref, method, "before timing")
 
     benchmark.extra_info.update(kind="rays", k=k, m=m, n=n, method=method)
@@ -70,10 +70,44 @@ def test_rays_lp(
         pytest.skip(f"{method} is not installed")
     ams = bench_sets[(k, m)]
     d = directions[k][:n]
-    idx, ref = references.get(k, m, n)
+    idx, ref = references.get(k, m, n, method)
     assert_scale_matches(alloc.boundary_scale(ams, d[idx], method=method), ref, method, "before timing")
 
     benchmark.extra_info.update(kind="rays", k=k, m=m, n=n, method=method)
     lam = run_benchmark(benchmark, lambda: alloc.boundary_scale(ams, d, method=method), rounds(method, n))
     assert lam.shape == (n,)
+    assert_scale_matches(lam[idx], ref, method, "timed result")
+
+
+@pytest.mark.parametrize(("k", "m", "n", "method"), setup_ray_cases())
+def test_rays_with_setup(
+    benchmark: BenchmarkFixture,
+    bench_sets: dict[tuple[int, int], AttainableMomentSet],
+    directions: dict[int, np.ndarray],
+    references: References,
+    available: frozenset[str],
+    k: int,
+    m: int,
+    n: int,
+    method: str,
+) -> None:
+    """Like for like: every timed call builds a new set from (B, u_min, u_max, origin) and then solves n rays.
+
+    Geometric methods pay their facets (and triangles or qhull facets) in
+    every call, as LP methods pay their model: the group compares the cost of
+    answering n directions of a set seen for the first time.
+    """
+    if method not in available:
+        pytest.skip(f"{method} is not installed")
+    base = bench_sets[(k, m)]
+    d = directions[k][:n]
+    idx, ref = references.get(k, m, n, method)
+
+    def fresh() -> np.ndarray:
+        ams = AttainableMomentSet(base.B, base.u_min, base.u_max, origin=base.origin)
+        return alloc.boundary_scale(ams, d, method=method)
+
+    assert_scale_matches(fresh()[idx], ref, method, "before timing")
+    benchmark.extra_info.update(kind="rays-setup", k=k, m=m, n=n, method=method)
+    lam = run_benchmark(benchmark, fresh, rounds(method, n))
     assert_scale_matches(lam[idx], ref, method, "timed result")
