@@ -222,7 +222,14 @@ def test_every_data_file_is_packaged():
 
 def test_data_folder_from_a_source_checkout(monkeypatch):
     """Without an installed ``alloc.data`` (a source checkout), the data folder is the repository's ``data/``."""
+    from pathlib import Path
+
+    import pytest
+
     import alloc.runtime.data as data
+
+    if not (Path(data.__file__).resolve().parents[2] / "data" / "plants").is_dir():
+        pytest.skip("alloc is imported from an installed copy here, not from a source checkout")
 
     def missing(name):
         raise ModuleNotFoundError(name)
