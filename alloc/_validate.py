@@ -14,6 +14,23 @@ __all__ = ["as_vector", "as_matrix", "as_points", "as_directions", "as_finite_fl
 
 
 def _as_float_array(value: object, name: str, *, copy: bool = True) -> np.ndarray:
+    if isinstance(value, (str, bytes)):
+        raise ShapeError(f"{name} must be an array of numbers; got text {value!r}")
+    if not isinstance(value, np.ndarray):
+        try:
+            raw = np.asarray(value)
+        except (TypeError, ValueError):
+            raw = None  # ragged: the float conversion below names the problem
+    else:
+        raw = value
+    if raw is not None:
+        if raw.dtype.kind == "c":
+            raise ShapeError(f"{name} must hold real numbers; got complex values (dtype {raw.dtype}); expected float64")
+        if raw.dtype.kind in "USO" and any(isinstance(v, (str, bytes)) for v in raw.ravel().tolist()):
+            first = next(v for v in raw.ravel().tolist() if isinstance(v, (str, bytes)))
+            raise ShapeError(f"{name} must be an array of numbers; got text {first!r} (dtype {raw.dtype}); expected float64")
+        if raw.dtype.kind == "O" and any(isinstance(v, complex) for v in raw.ravel().tolist()):
+            raise ShapeError(f"{name} must hold real numbers; got complex values; expected float64")
     try:
         arr = np.array(value, dtype=float) if copy else np.asarray(value, dtype=float)
     except (TypeError, ValueError) as exc:

@@ -380,6 +380,13 @@ def load_plant(name_or_path: str | os.PathLike[str]) -> Plant:
     eig = np.linalg.eigvalsh(inertia)
     if not eig[0] > 0:
         raise mass.error("inertia_kg_m2", f"must be a positive-definite tensor; its smallest eigenvalue is {eig[0]:.6g}")
+    # A rigid body's principal moments obey the triangle inequality (I1 + I2 >= I3: the mass lies in real space).
+    if eig[0] + eig[1] < eig[2] * (1 - 1e-12):
+        raise mass.error(
+            "inertia_kg_m2",
+            f"principal moments {eig[0]:.6g}, {eig[1]:.6g}, {eig[2]:.6g} kg m² violate the triangle inequality "
+            f"({eig[0]:.6g} + {eig[1]:.6g} < {eig[2]:.6g}): no rigid body has this inertia",
+        )
 
     rt = top.sub("rotor_type")
     diameter = rt.number("diameter_m", positive=True)

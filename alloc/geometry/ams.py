@@ -53,6 +53,27 @@ def origin_offsets(offsets: np.ndarray, size: float) -> tuple[np.ndarray, int]:
     return np.where(offsets <= ZERO_OFFSET_TOL * size, 0.0, offsets), worst
 
 
+#: The facet normals are (k-1)-fold products of generator lengths, and their norms square them: both must stay
+#: within float64's range (about 1e±308), so the (k-1)-fold products are kept within 1e±MAGNITUDE_EXPONENT_LIMIT.
+MAGNITUDE_EXPONENT_LIMIT = 140.0
+
+
+def _check_magnitude(G: np.ndarray) -> None:
+    """Refuse generators whose (k-1)-fold products would overflow or underflow float64 (one line, with the fix)."""
+    lengths = np.max(np.abs(G), axis=0)  # the largest entry of each column: no squares, no overflow
+    nonzero = lengths[lengths > 0]
+    if nonzero.size == 0:
+        return
+    power = max(G.shape[0] - 1, 1)
+    high = 10.0 ** (MAGNITUDE_EXPONENT_LIMIT / power)
+    if not np.isfinite(nonzero.max()) or nonzero.max() > high or nonzero.min() < 1.0 / high:
+        raise InputError(
+            f"B (u_max - u_min) / 2 has columns of size {nonzero.min():.3g} to {nonzero.max():.3g}; with k = {G.shape[0]} "
+            f"the facet computation needs them within {1 / high:.3g} ... {high:.3g} (their {power}-fold products within "
+            f"1e±{MAGNITUDE_EXPONENT_LIMIT:g}): rescale B's rows or the effector units"
+        )
+
+
 class AttainableMomentSet:
     """The attainable moment set ``{B u : u_min <= u <= u_max}``, seen from ``origin``.
 
@@ -105,6 +126,7 @@ class AttainableMomentSet:
         self._origin = _readonly(origin)
         self._centre = _readonly(B @ (u_min + u_max) / 2.0)
         self._generators = _readonly(B * ((u_max - u_min) / 2.0))
+        _check_magnitude(self._generators)
         self._basis = _readonly(zt._reduce(self._generators))
         self._size = float(max(np.sum(np.linalg.norm(self._generators, axis=0)), np.max(np.abs(self._centre)), 1e-300))
         self._derived: dict[str, object] = {}
