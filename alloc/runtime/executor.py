@@ -73,13 +73,13 @@ from ..errors import DependencyUnavailableError, ExecutorClosedError, InputError
 
 __all__ = [
     "EXECUTOR_KINDS",
+    "DaskExecutor",
     "Executor",
     "ExecutorClosedError",
-    "SerialExecutor",
-    "ProcessExecutor",
-    "DaskExecutor",
-    "make_executor",
     "MapLike",
+    "ProcessExecutor",
+    "SerialExecutor",
+    "make_executor",
     "run_map",
 ]
 
@@ -127,7 +127,7 @@ class Executor(Protocol):
         """Release the workers; idempotent."""
         ...
 
-    def __enter__(self) -> Executor: ...
+    def __enter__(self) -> Self: ...
 
     def __exit__(
         self,
@@ -206,19 +206,18 @@ def _default_workers() -> int:
 
 
 def _check_workers(workers: int | None) -> int | None:
-    """``workers`` as an int ``>= 1`` (or None), else :class:`InputError`."""
+    """``workers`` as an int ``>= 1`` (or None, the default: one per core), else :class:`InputError`."""
     if workers is None:
         return None
+    expected = "workers must be an integer >= 1 (or None for one per core)"
     if isinstance(workers, bool):
-        raise InputError(f"workers must be an integer >= 1 or None; got {workers!r}")
+        raise InputError(f"{expected}; got {workers!r}")
     try:
         value = operator.index(workers)
     except TypeError:
-        raise InputError(
-            f"workers must be an integer >= 1 or None; got {type(workers).__name__} {workers!r}"
-        ) from None
+        raise InputError(f"{expected}; got {type(workers).__name__} {workers!r}") from None
     if value < 1:
-        raise InputError(f"workers must be an integer >= 1 or None; got {value}")
+        raise InputError(f"{expected}; got {value}")
     return value
 
 

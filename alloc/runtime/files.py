@@ -14,6 +14,7 @@ import json
 import os
 import tempfile
 from pathlib import Path
+from typing import Self
 
 import numpy as np
 
@@ -21,10 +22,10 @@ from ..errors import AllocError, DataFileError
 from ..geometry.ams import AttainableMomentSet
 
 __all__ = [
-    "read_toml",
-    "load_set",
-    "load_rows",
     "AtomicWriter",
+    "load_rows",
+    "load_set",
+    "read_toml",
 ]
 
 
@@ -160,40 +161,118 @@ def load_rows(path: str | os.PathLike[str], *, what: str, key: str) -> np.ndarra
 
 
 class AtomicWriter:
-    """Stage output files, then move them into place together.
+    """Stage output files, then move them into place together; a failed run leaves nothing behind.
 
     Every file is first written to a temporary name in the destination
     folder; :meth:`commit` renames them all (``os.replace``).  If anything
-    fails before the commit, :meth:`abort` removes the temporary files and no
-    existing file is touched.
+    fails before the commit, :meth:`abort` removes the temporary files, and
+    the folders this writer created if they are empty again, and no existing
+    file is touched.  Used as a context manager, the block commits on success
+    and aborts on any exception; an ``OSError`` about a temporary file (a full
+    disk, a file that cannot be replaced) is turned into a
+    :class:`~alloc.errors.DataFileError` naming the file the user asked for,
+    never the temporary name.
+
+    The folder is checked when the writer is made (created if missing, a
+    probe file written and removed, and the folders made for the check removed
+    again), so a command can check its output before a long run; it is made
+    for good when the first file is staged.
 
     Parameters
     ----------
     folder : path-like
-        Destination folder; created if missing.
+        Destination folder; created (with its parents) when the first file is staged.
+    target : path-like, optional
+        The path the user named when it is one file in ``folder`` (``--out
+        x.csv``): messages then name it.
+
+    Raises
+    ------
+    DataFileError
+        The folder cannot be created or written to (the message names it).
     """
 
-    def __init__(self, folder: str | os.PathLike[str]) -> None:
+    def __init__(self, folder: str | os.PathLike[str], *, target: str | os.PathLike[str] | None = None) -> None:
         self.folder = Path(folder)
-        try:
-            self.folder.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise DataFileError(f"output folder {str(self.folder)!r} cannot be created: {exc.strerror or exc}") from None
-        if not os.access(self.folder, os.W_OK):
-            raise DataFileError(f"output folder {str(self.folder)!r} is not writable")
+        self._target = None if target is None else str(target)
+        self._created: list[Path] = []  # folders made by this writer, parents first
         self._staged: list[tuple[Path, Path]] = []
+        self._discard: list[str] = []
         #: Every file moved into place so far (by :meth:`commit` or on leaving a ``with`` block).
         self.written: list[Path] = []
+        #: Every file removed by :meth:`commit` because of :meth:`discard`.
+        self.removed: list[Path] = []
+        self._make_folder()
+        try:
+            fd, probe = tempfile.mkstemp(prefix=".alloc-probe.", suffix=".tmp", dir=self.folder)
+            os.close(fd)
+            os.unlink(probe)
+        except OSError as exc:
+            self._remove_created()
+            raise DataFileError(self._prefix() + f"output folder {str(self.folder)!r} is not writable: {exc.strerror or exc}") from None
+        self._remove_created()
+
+    def _prefix(self) -> str:
+        return "" if self._target is None else f"output file {self._target!r}: "
+
+    def _make_folder(self) -> None:
+        """Create the folder and its missing parents, remembering which ones this writer made."""
+        missing = []
+        p = self.folder
+        while not p.exists() and not p.is_symlink() and p != p.parent:
+            missing.append(p)
+            p = p.parent
+        for d in reversed(missing):
+            try:
+                d.mkdir()
+            except FileExistsError:
+                continue
+            except OSError as exc:
+                self._remove_created()
+                raise DataFileError(self._prefix() + f"output folder {str(self.folder)!r} cannot be created: {exc.strerror or exc}") from None
+            self._created.append(d)
+        if not self.folder.is_dir():
+            raise DataFileError(self._prefix() + f"output folder {str(self.folder)!r} cannot be created: it exists and is not a folder")
+
+    def _remove_created(self) -> None:
+        """Remove the folders this writer made, deepest first, where they are empty."""
+        for d in reversed(self._created):
+            try:
+                d.rmdir()
+            except OSError:
+                break  # not empty (or gone): keep it and its parents
+        self._created = []
+
+    def _message(self, final: Path, exc: OSError) -> str:
+        name = self._target if self._target is not None and final.name == Path(self._target).name else str(final)
+        return f"output file {name!r} cannot be written: {exc.strerror or exc}"
 
     def path(self, name: str) -> Path:
-        """A temporary path to write ``name`` to; it becomes ``folder/name`` at :meth:`commit`."""
-        fd, tmp = tempfile.mkstemp(prefix=f".{name}.", suffix=".tmp", dir=self.folder)
+        """A temporary path to write ``name`` to; it becomes ``folder/name`` at :meth:`commit`.
+
+        Parameters
+        ----------
+        name : str
+            File name inside the folder.
+
+        Returns
+        -------
+        pathlib.Path
+            The temporary file (created empty, mode as an ordinary file).
+        """
+        if not self.folder.is_dir():
+            self._make_folder()
+        final = self.folder / name
+        try:
+            fd, tmp = tempfile.mkstemp(prefix=f".{name}.", suffix=".tmp", dir=self.folder)
+        except OSError as exc:
+            raise DataFileError(self._message(final, exc)) from None
         os.close(fd)
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; results are ordinary files
         tmp_path = Path(tmp)
-        self._staged.append((tmp_path, self.folder / name))
+        self._staged.append((tmp_path, final))
         return tmp_path
 
     def write_text(self, name: str, text: str) -> None:
@@ -206,29 +285,70 @@ class AtomicWriter:
         text : str
             Contents, written as UTF-8.
         """
-        self.path(name).write_text(text, encoding="utf-8")
+        tmp = self.path(name)
+        try:
+            tmp.write_text(text, encoding="utf-8")
+        except OSError as exc:
+            raise DataFileError(self._message(self.folder / name, exc)) from None
+
+    def discard(self, *names: str) -> None:
+        """Remove ``folder/name`` at :meth:`commit` for each name that this commit does not write.
+
+        For files an earlier run wrote that this run supersedes without
+        writing them (the figures skipped by ``--no-figures``, or a figure a
+        run has no data for), so that no stale file sits beside the new
+        report looking current.  Nothing is removed if the run fails.
+
+        Parameters
+        ----------
+        *names : str
+            File names inside the folder; missing files are ignored.
+        """
+        self._discard.extend(names)
 
     def commit(self) -> list[Path]:
-        """Move every staged file into place; return the final paths."""
+        """Move every staged file into place, remove the discarded ones; return the paths written."""
         done = []
         for tmp, final in self._staged:
-            os.replace(tmp, final)
+            try:
+                os.replace(tmp, final)
+            except OSError as exc:
+                raise DataFileError(self._message(final, exc)) from None
             done.append(final)
+        staged = {final.name for _, final in self._staged}
         self._staged = []
+        for name in dict.fromkeys(self._discard):
+            stale = self.folder / name
+            if name not in staged and name not in {p.name for p in self.written} and stale.is_file():
+                stale.unlink()
+                self.removed.append(stale)
+        self._discard = []
+        self._created = []  # the folders now hold results
         self.written.extend(done)
         return done
 
     def abort(self) -> None:
-        """Remove the staged temporary files."""
+        """Remove the staged temporary files, and the folders this writer created if they are empty."""
         for tmp, _ in self._staged:
             tmp.unlink(missing_ok=True)
         self._staged = []
+        self._discard = []
+        self._remove_created()
 
-    def __enter__(self) -> "AtomicWriter":
+    def __enter__(self) -> Self:
         return self
 
     def __exit__(self, exc_type, exc, tb) -> None:
         if exc_type is None:
-            self.commit()
-        else:
-            self.abort()
+            try:
+                self.commit()
+            except BaseException:
+                self.abort()
+                raise
+            return
+        staged = {str(tmp): final for tmp, final in self._staged}
+        self.abort()
+        if isinstance(exc, OSError) and not isinstance(exc, DataFileError):
+            final = staged.get(str(exc.filename)) if exc.filename is not None else None
+            if final is not None:
+                raise DataFileError(self._message(final, exc)) from None

@@ -1,0 +1,87 @@
+"""AtomicWriter: checked before the run, nothing left behind by a failed run, errors that name the user's file."""
+
+from __future__ import annotations
+
+import os
+
+import pytest
+
+from alloc.errors import DataFileError
+from alloc.runtime.files import AtomicWriter
+
+
+def test_checking_a_missing_folder_creates_nothing(tmp_path):
+    target = tmp_path / "a" / "b" / "out"
+    AtomicWriter(target)
+    assert not (tmp_path / "a").exists()
+
+
+def test_the_folder_appears_with_the_first_file_and_stays_after_commit(tmp_path):
+    target = tmp_path / "a" / "out"
+    with AtomicWriter(target) as w:
+        w.write_text("r.json", "{}\n")
+    assert (target / "r.json").read_text() == "{}\n" and w.written == [target / "r.json"]
+    assert sorted(p.name for p in target.iterdir()) == ["r.json"]  # no temporary or probe file
+
+
+def test_a_failed_run_removes_the_folders_it_made_and_its_temporary_files(tmp_path):
+    target = tmp_path / "a" / "out"
+    with pytest.raises(RuntimeError, match="figure failed"), AtomicWriter(target) as w:
+        w.write_text("r.json", "{}\n")
+        w.path("r.png")
+        raise RuntimeError("figure failed")
+    assert not (tmp_path / "a").exists()
+
+
+def test_a_failed_run_keeps_an_existing_folder_and_its_results(tmp_path):
+    (tmp_path / "r.json").write_text("good\n")
+    with pytest.raises(RuntimeError), AtomicWriter(tmp_path) as w:
+        w.write_text("r.json", "half\n")
+        raise RuntimeError("late failure")
+    assert (tmp_path / "r.json").read_text() == "good\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r.json"]
+
+
+def test_discard_removes_stale_files_the_commit_does_not_write(tmp_path):
+    for name in ("a.png", "b.png", "keep.txt"):
+        (tmp_path / name).write_text("old")
+    with AtomicWriter(tmp_path) as w:
+        w.discard("a.png", "b.png", "missing.png")
+        w.write_text("a.png", "new")
+    assert (tmp_path / "a.png").read_text() == "new"  # written by this run: kept
+    assert not (tmp_path / "b.png").exists() and (tmp_path / "keep.txt").exists()
+    assert w.removed == [tmp_path / "b.png"]
+
+
+def test_discard_removes_nothing_when_the_run_fails(tmp_path):
+    (tmp_path / "b.png").write_text("old")
+    with pytest.raises(RuntimeError), AtomicWriter(tmp_path) as w:
+        w.discard("b.png")
+        raise RuntimeError("failed")
+    assert (tmp_path / "b.png").read_text() == "old"
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc/self"), reason="needs /proc")
+def test_an_unwritable_folder_is_named_with_the_users_file_never_a_temporary_name():
+    with pytest.raises(DataFileError, match=r"^output file '/proc/x.csv': output folder '/proc' is not writable") as info:
+        AtomicWriter("/proc", target="/proc/x.csv")
+    assert ".tmp" not in str(info.value)
+    with pytest.raises(DataFileError, match=r"^output folder '/proc/alloc-x/y' cannot be created"):
+        AtomicWriter("/proc/alloc-x/y")
+
+
+def test_an_os_error_about_a_temporary_file_is_translated(tmp_path):
+    """An OSError about a staged file (here: the temporary file vanished) names the file the user asked for."""
+    with pytest.raises(DataFileError, match=r"^output file 'r.npz' cannot be written: No such file or directory$"), \
+            AtomicWriter(tmp_path, target="r.npz") as w:
+        tmp = w.path("r.npz")
+        tmp.unlink()
+        with open(tmp, "rb"):
+            pass
+    assert sorted(p.name for p in tmp_path.iterdir()) == []
+
+
+def test_a_file_where_the_folder_should_be(tmp_path):
+    (tmp_path / "f").write_text("x")
+    with pytest.raises(DataFileError, match=r"output folder '.*f' cannot be created"):
+        AtomicWriter(tmp_path / "f")
