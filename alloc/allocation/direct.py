@@ -24,7 +24,7 @@ from ..geometry import zonotope as zt
 from ..geometry.ams import AttainableMomentSet
 from ..rays import hrep_scale, lp
 
-__all__ = ["AllocationResult", "ALLOCATION_METHODS", "direct_allocation"]
+__all__ = ["ALLOCATION_METHODS", "AllocationResult", "direct_allocation"]
 
 ALLOCATION_METHODS: tuple[str, ...] = ("geometric",) + lp.LP_METHODS
 
@@ -43,7 +43,9 @@ class AllocationResult:
     achieved : ndarray, shape (n, k)
         ``origin + min(λ, 1) d``, absolute moment coordinates.
     status : ndarray of str, shape (n,)
-        ``"optimal"`` or the LP's failure status.
+        ``"optimal"`` (the solve succeeded, whether or not the demand was
+        attainable) or the LP's failure status; :attr:`outcome` tells
+        attainable and scaled-back demands apart.
     residual : ndarray, shape (n,)
         ``max |B u - achieved|`` per demand, recomputed after the solve.
     """
@@ -58,6 +60,20 @@ class AllocationResult:
     def attainable(self) -> np.ndarray:
         """Whether each demand is produced exactly (λ >= 1), shape (n,)."""
         return self.scale >= 1.0
+
+    @property
+    def outcome(self) -> np.ndarray:
+        """What happened to each demand, shape (n,), str.
+
+        ``"optimal"``: inside the AMS (λ >= 1, or a zero demand), produced
+        exactly.  ``"scaled"``: outside the AMS, so the boundary point
+        ``origin + λ d`` along it was produced instead (λ < 1 the factor it
+        was scaled back by).  Otherwise the LP's failure status, as in
+        :attr:`status`.
+        """
+        out = np.asarray(self.status).astype(object)
+        out[(out == "optimal") & (self.scale < 1.0)] = "scaled"
+        return out.astype(str)
 
 
 def _to_commands(ams: AttainableMomentSet, s: np.ndarray) -> np.ndarray:

@@ -39,25 +39,57 @@ def executor_args(p: argparse.ArgumentParser, *, default: str, what: str, note: 
     p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address (with --executor dask; default: a local cluster)")
 
 
-def output_args(p: argparse.ArgumentParser, folder: str, *, figures: str = "the PNG figure", quiet: str = "no progress bar and no table") -> None:
-    p.add_argument("--out", type=Path, default=Path(folder), metavar="DIR", help=f"output folder (default {folder})")
-    p.add_argument("--no-figures", action="store_true", help=f"skip {figures}")
+def output_args(p: argparse.ArgumentParser, folder: str, *, figures: str = "the PNG figure",
+                quiet: str = "no progress (a bar on a terminal, one line per stage otherwise) and no table") -> None:
+    p.add_argument("--out", type=Path, default=Path(folder), metavar="DIR",
+                   help=f"output folder (default {folder}; made only when the run succeeds)")
+    p.add_argument("--no-figures", action="store_true", help=f"skip {figures} (and remove an earlier run's copy from --out)")
     p.add_argument("--quiet", action="store_true", help=quiet)
 
 
 
 # ----------------------------------------------------------------- helpers
 def write_file(path: Path, text: str) -> None:
-    """Write a file through a temporary name in its folder, then rename."""
+    """Write a file through a temporary name in its folder, then rename (errors name ``path``)."""
+    with output_file(path) as w:
+        w.write_text(path.name, text)
+
+
+def output_file(path: Path, *, endings: tuple[str, ...] | None = None):
+    """Check an ``--out FILE`` before the run: its ending, that it is not a folder, and that its folder is writable.
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        The file the user named.
+    endings : tuple of str, optional
+        Accepted endings without the dot (``("csv", "json")``); None accepts any.
+
+    Returns
+    -------
+    AtomicWriter
+        A writer for the file's folder (created when the file is staged);
+        stage the file as ``writer.write_text(path.name, text)`` inside
+        ``with writer:``.
+
+    Raises
+    ------
+    AllocError
+        A wrong ending, an existing folder of that name, or a folder that
+        cannot be created or written (every message names ``path``).
+    """
     from ..runtime.files import AtomicWriter
 
-    with AtomicWriter(path.parent if str(path.parent) else Path(".")) as w:
-        w.write_text(path.name, text)
+    if endings is not None and path.suffix.lower().lstrip(".") not in endings:
+        raise AllocError(f"--out {str(path)!r} must end in {' or '.join('.' + e for e in endings)}")
+    if path.is_dir():
+        raise AllocError(f"--out {str(path)!r} is a folder; expected a file name")
+    return AtomicWriter(path.parent if str(path.parent) else Path("."), target=path)
 
 
 def table_text(rows: list[list[str]], header: list[str]) -> str:
     widths = [max(len(str(r[i])) for r in rows + [header]) for i in range(len(header))]
-    line = lambda r: "  ".join(str(c).rjust(w) if i else str(c).ljust(w) for i, (c, w) in enumerate(zip(r, widths)))  # noqa: E731
+    line = lambda r: "  ".join(str(c).rjust(w) if i else str(c).ljust(w) for i, (c, w) in enumerate(zip(r, widths)))
     return "\n".join([line(header), line(["-" * w for w in widths])] + [line(r) for r in rows])
 
 
@@ -103,23 +135,52 @@ def sweep_executor(kind: str, workers: int | None, scheduler: str | None):
     return make_executor(kind, workers=workers, scheduler=scheduler, single_threaded_blas=kind == "process")
 
 
-def progress_bar(total: int, quiet: bool):
-    """A tqdm bar on a terminal; nothing in CI, with --quiet or when stderr is not a terminal."""
-    if quiet or total == 0 or os.environ.get("CI") or not sys.stderr.isatty():
-        return None
-    from tqdm import tqdm
+def stage(desc: str, total: int | None, *, unit: str, quiet: bool):
+    """A :class:`~alloc.runtime.progress.Stage` for one long stage of a command (nothing under ``--quiet``).
 
-    return tqdm(total=total, unit="LP", desc="LP solves", file=sys.stderr, leave=False)
+    Parameters
+    ----------
+    desc : str
+        What the stage does (``"LP solves"``, ``"Monte Carlo samples"``).
+    total : int or None
+        Units the stage will do.
+    unit : str
+        One unit, singular (``"LP"``, ``"sample"``).
+    quiet : bool
+        The command's ``--quiet``.
+    """
+    from ..runtime.progress import Stage
+
+    return Stage(desc, total, unit=unit, quiet=quiet)
 
 
+def written_lines(writer) -> list[str]:
+    """The ``wrote ...`` line of a command, and a ``removed ...`` line for stale figures it removed."""
+    lines = [f"wrote {', '.join(str(p) for p in writer.written)}"]
+    if writer.removed:
+        lines.append(f"removed {', '.join(str(p) for p in writer.removed)} (from an earlier run; not written by this one)")
+    return lines
 
-def rows_output(path: Path | None, columns: dict[str, np.ndarray], default: str) -> None:
-    """Write per-row results as CSV or JSON (by the file ending), or print them."""
-    kind = default if path is None else path.suffix.lower().lstrip(".")
-    if kind not in ("csv", "json"):
-        raise AllocError(f"--out {str(path)!r} must end in .csv or .json")
+
+def rows_output(path: Path | None, columns: dict[str, np.ndarray], default: str, *, extra: dict[str, object] | None = None) -> None:
+    """Write per-row results as CSV or JSON (by the file ending), or print them.
+
+    Parameters
+    ----------
+    path : pathlib.Path or None
+        ``--out``; None prints ``default`` (``"csv"`` or ``"json"``) to stdout.
+        Check it before the run with :func:`check_rows_output`.
+    columns : dict of str to ndarray
+        One entry per column, ``(n,)`` or ``(n, j)`` (written as ``name_0 .. name_{j-1}``
+        in CSV).  Object arrays may hold None: ``null`` in JSON, an empty cell in CSV.
+    default : str
+        The format printed without ``--out``.
+    extra : dict, optional
+        Further JSON fields (a ``convention``, ``units``, notes) written before the columns; CSV has no room for them.
+    """
+    kind = check_rows_output(path, default)
     if kind == "json":
-        text = dumps({name: np.asarray(col).tolist() for name, col in columns.items()})
+        text = dumps((extra or {}) | {name: np.asarray(col).tolist() for name, col in columns.items()})
     else:
         header, table = [], []
         for name, col in columns.items():
@@ -134,13 +195,23 @@ def rows_output(path: Path | None, columns: dict[str, np.ndarray], default: str)
         w = csv.writer(buf, lineterminator="\n")
         w.writerow(header)
         for row in zip(*[t.tolist() for t in table]):
-            w.writerow([repr(v) if isinstance(v, float) else v for part in row for v in part])
+            w.writerow(["" if v is None else repr(v) if isinstance(v, float) else v for part in row for v in part])
         text = buf.getvalue()
     if path is None:
         sys.stdout.write(text)
     else:
         write_file(path, text)
 
+
+def check_rows_output(path: Path | None, default: str) -> str:
+    """The format of :func:`rows_output` (``"csv"`` or ``"json"``), after checking ``--out`` (ending, folder).
+
+    Call it before the run, so a bad ``--out`` is refused before any work.
+    """
+    if path is None:
+        return default
+    output_file(path, endings=("csv", "json"))
+    return path.suffix.lower().lstrip(".")
 
 
 def requirements_from_args(args: argparse.Namespace, *, n_beta: tuple[int, ...] | None = None):
@@ -166,13 +237,13 @@ def metrics_row(label: str, res) -> list[str]:
 
 
 def positive_int(text: str) -> int:
-    """``argparse`` type: a positive integer, else a one-line error naming what was found."""
+    """``argparse`` type: an integer >= 1, else a one-line error (argparse names the argument) saying what was found."""
     try:
         value = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer; got {text!r}") from None
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1; got {text!r}") from None
     if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer; got {value}")
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1; got {value}")
     return value
 
 
@@ -209,9 +280,10 @@ def load_set_arg(source: str | Path):
 
 
 def set_source_args(p: argparse.ArgumentParser) -> None:
-    """``--set NAME_OR_FILE`` or ``--plant NAME`` (its rotors' hover AMS) with ``--channels``."""
+    """``--set NAME_OR_FILE`` or ``--plant NAME`` (its rotors' hover AMS) with ``--channels`` (plants only)."""
     src = p.add_mutually_exclusive_group()
-    src.add_argument("--set", metavar="FILE", help="JSON set file {B, u_min, u_max, origin}, or a built-in set name (alloc sets)")
+    src.add_argument("--set", metavar="FILE", help="JSON set file {B, u_min, u_max, origin}, or a built-in set name (alloc sets); "
+                     "the set's own channels are used (--channels is refused)")
     src.add_argument(
         "--plant",
         metavar="NAME",
@@ -220,23 +292,112 @@ def set_source_args(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--channels",
         nargs="+",
-        default=list(DEFAULT_CHANNELS),
         metavar="C",
-        help="channels of the plant's AMS (default: n_z p_dot r_dot; any of n_z p_dot q_dot r_dot)",
+        help="channels of the plant's AMS (default: n_z p_dot r_dot; any of n_z p_dot q_dot r_dot); with --plant only",
     )
 
 
 def set_from_args(args: argparse.Namespace):
-    """The set of ``--set``/``--plant`` (:func:`set_source_args`) and a one-line description of where it came from."""
+    """The set of ``--set``/``--plant`` (:func:`set_source_args`) and a one-line description of where it came from.
+
+    Raises
+    ------
+    AllocError
+        ``--channels`` given with ``--set``: a set file's rows are its own
+        channels, and ``--channels`` selects the rows of a plant's AMS only.
+    """
     if args.set is not None:
         ams, path = load_set_arg(args.set)
+        refuse_channels_with_set(args, ams, path)
         return ams, f"set {path.name}"
     from ..aircraft import hover_ams, load_plant
     from ..aircraft.channels import check_channels
 
     plant = load_plant(args.plant or DEFAULT_PLANT)
-    channels = check_channels(args.channels)
+    channels = check_channels(args.channels if args.channels is not None else DEFAULT_CHANNELS)
     return hover_ams(plant, None, channels), f"plant {plant.name} [{', '.join(channels)}; origin at hover]"
+
+
+def refuse_channels_with_set(args: argparse.Namespace, ams, path: Path) -> None:
+    """Raise :class:`AllocError` when ``--channels`` came with ``--set`` (a set file's rows are its own channels)."""
+    if getattr(args, "channels", None) is None:
+        return
+    names = set_file_field(path, "channels")
+    has = f"its own channels ({', '.join(map(str, names))})" if isinstance(names, list) else f"its own {ams.k} rows of B"
+    raise AllocError(f"--channels applies to --plant only; the set {args.set!r} has {has}: drop --channels, "
+                     "or use --plant NAME --channels ...")
+
+
+def set_units(args: argparse.Namespace) -> dict[str, str] | str:
+    """The units of the set of ``--set``/``--plant`` (:func:`set_source_args`), for a report's ``units`` field.
+
+    A plant's AMS: its channels in SI and u = ω² [rad²/s²].  A set file: its
+    own ``units`` object, else a note that it states none.
+    """
+    if args.set is not None:
+        from ..runtime.data import builtin_set_path, builtin_sets
+
+        path = builtin_set_path(args.set) if args.set in builtin_sets() else Path(args.set)
+        units = set_file_field(path, "units")
+        return units if isinstance(units, dict) else "the set file's own units (it states none)"
+    channels = args.channels if args.channels is not None else DEFAULT_CHANNELS
+    return units_field(channels, u=ROTOR_INPUT_UNIT, note="B maps u to the channels; the set's origin and every moment absolute")
+
+
+def set_file_field(path: Path, key: str) -> object:
+    """The value of ``key`` in a JSON set file (``channels``, ``units``, ``description``), or None."""
+    try:
+        data = json.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return None
+    return data.get(key) if isinstance(data, dict) else None
+
+
+#: The unit of each channel in every file alloc writes (SI; ``n_z`` is a load factor, thrust / (m g)).
+CHANNEL_UNITS: dict[str, str] = {"n_z": "1", "p_dot": "rad/s^2", "q_dot": "rad/s^2", "r_dot": "rad/s^2"}
+
+#: The unit of a rotor input u = omega^2 of a plant's AMS.
+ROTOR_INPUT_UNIT = "rad^2/s^2 (u = omega^2)"
+
+
+def units_field(channels, *, note: str = "", **more: str) -> dict[str, str]:
+    """The ``units`` field of a written file: each channel's unit, any further quantity's, and what they apply to.
+
+    Parameters
+    ----------
+    channels : sequence of str
+        The file's channels.
+    note : str
+        What the units cover in this file, appended to the SI statement.
+    **more : str
+        Further quantities and their units (``u="rad^2/s^2 (u = omega^2)"``).
+
+    Returns
+    -------
+    dict of str to str
+    """
+    out = {c: CHANNEL_UNITS[c] for c in channels} | dict(more)
+    out["convention"] = "SI: every value of a channel is in the unit above" + (f"; {note}" if note else "")
+    return out
+
+
+def requirements_si(req) -> dict[str, object]:
+    """A :class:`~alloc.controllability.requirements.Requirements` as JSON in SI, the units of the results beside it.
+
+    ``Requirements.to_dict()`` gives the scales and the maneuver in the
+    units of a requirements file (rates in deg/s²); a report states one
+    convention, so here they are the exact SI values (n_z in 1, rates in
+    rad/s²).  Angles keep their ``_deg`` keys, speeds their ``_m_s`` keys.
+    """
+    out = req.to_dict()
+    out["scales"] = {c: float(req.scales[c]) for c in req.channels}
+    out["maneuver"] = {c: float(req.maneuver[c]) for c in req.channels}
+    out.pop("units", None)
+    return out
+
+
+REPORT_UNITS_NOTE = ("the requirements' scales and maneuver, points, directions and accelerations relative to hover (n_z as a "
+                     "deviation from 1); margins and scales are dimensionless; keys ending in _deg are degrees, _m_s m/s, _s seconds")
 
 
 def provenance() -> dict[str, object]:
@@ -262,7 +423,7 @@ def provenance() -> dict[str, object]:
     here = Path(__file__).resolve().parents[2]
     if (here / ".git").exists():  # a source checkout of alloc itself (an installed copy has no commit)
         try:
-            out = subprocess.run(["git", "-C", str(here), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5)
+            out = subprocess.run(["git", "-C", str(here), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5, check=False)
             commit = (out.stdout.strip() or None) if out.returncode == 0 else None
         except (OSError, subprocess.SubprocessError):
             commit = None
@@ -281,7 +442,7 @@ def provenance() -> dict[str, object]:
         "python": platform.python_version(),
         "cpu": cpu,
         "cores": os.cpu_count(),
-        "timestamp": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        "timestamp": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
         "command": "alloc " + " ".join(sys.argv[1:]) if Path(sys.argv[0]).name in ("alloc", "__main__.py") else " ".join(sys.argv),
     }
 

@@ -7,7 +7,14 @@ from pathlib import Path
 
 import numpy as np
 
-from ._common import dumps, plant_arg, table_text, write_file
+from ._common import (
+    ROTOR_INPUT_UNIT,
+    dumps,
+    output_file,
+    plant_arg,
+    table_text,
+    units_field,
+)
 
 __all__ = ["add_parser", "run"]
 
@@ -18,7 +25,9 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     plant_arg(am)
     am.add_argument("--tilt-deg", type=float, metavar="PHI", help="tilt magnitude applied with the file's sign pattern (default: the file's tilts)")
     am.add_argument("--channels", nargs="+", default=["n_z", "p_dot", "q_dot", "r_dot"], metavar="C", help="channels (default all four)")
-    am.add_argument("--out", type=Path, metavar="FILE", help="also write the set as a JSON set file (for alloc verify --set)")
+    am.add_argument("--out", type=Path, metavar="FILE",
+                    help="also write the set as a JSON set file (for alloc verify --set): B per u = omega^2 [rad^2/s^2], "
+                    "channels in SI, origin at hover, with a units field")
     return am
 
 
@@ -40,6 +49,7 @@ def run(args: argparse.Namespace) -> int:
     from ..aircraft.channels import check_channels
     from ..rays import boundary_scale
 
+    writer = None if args.out is None else output_file(args.out)  # a bad --out is refused before the table
     plant = load_plant(args.plant)
     channels = check_channels(args.channels)
     tilts = None
@@ -60,6 +70,12 @@ def run(args: argparse.Namespace) -> int:
 
     print(f"ACAI (signed distance from hover to the boundary, channel units, unscaled): {acai(ams):+.6g} "
           f"(Du et al.'s convention: {acai(ams, convention='du'):+.6g})")
-    if args.out is not None:
-        write_file(args.out, dumps(ams.to_dict() | {"channels": list(channels), "plant": plant.name}))
+    if writer is not None:
+        description = (f"{plant.name} hover AMS ({tilt_text}): channels ({', '.join(channels)}) per rotor input u = omega^2 in "
+                       f"[omega_min^2, omega_max^2] rad^2/s^2, origin at hover; made by alloc ams")
+        with writer:
+            writer.write_text(args.out.name, dumps({"description": description} | ams.to_dict() | {
+                "channels": list(channels), "plant": plant.name,
+                "units": units_field(channels, u=ROTOR_INPUT_UNIT, note="B maps u to the channels; origin and every moment absolute")}))
+        print(f"wrote {args.out}")
     return 0

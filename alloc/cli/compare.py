@@ -10,17 +10,26 @@ from pathlib import Path
 import numpy as np
 
 from ._common import (
+    DEFAULT_CHANNELS,
     load_set_arg,
     output_args,
     positive_int,
+    refuse_channels_with_set,
     report_json,
     seed_int,
+    set_file_field,
     set_from_args,
     set_source_args,
+    set_units,
     table_text,
+    units_field,
+    written_lines,
 )
 
-__all__ = ["add_parser", "run"]
+__all__ = ["FIGURES", "add_parser", "run"]
+
+#: The figures ``alloc compare`` writes (a run that does not write one removes the earlier run's copy).
+FIGURES: tuple[str, ...] = ("compare.png",)
 
 
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -67,21 +76,25 @@ def run(args: argparse.Namespace) -> int:
 
     if args.set is not None:
         ams, path = load_set_arg(args.set)
+        refuse_channels_with_set(args, ams, path)
         source, channels = f"set {path.name}", _file_channels(path, ams.k)
+        units = set_units(args)
     else:
         from ..geometry import AttainableMomentSet
 
         ams, source = set_from_args(args)
-        channels = list(args.channels)
+        channels = list(args.channels if args.channels is not None else DEFAULT_CHANNELS)
         # Rotor inputs u = ω² reach 4e5 with B ~ 1e-5: weighted least squares (like QCAT's wls_alloc) is not
         # scale-invariant, so compare in u / u_max (the same set of moments; rotor8's units).
         unit = float(np.max(np.abs(ams.u_max)))
         ams = AttainableMomentSet(ams.B * unit, ams.u_min / unit, ams.u_max / unit, origin=ams.origin)
         source += ", inputs as u / u_max"
+        units = units_field(channels, u="omega^2/omega_max^2", note="B maps u to the channels; the set's origin and every moment absolute")
     writer = AtomicWriter(args.out)  # checks the folder before the run
     result = compare_allocators(ams, methods=list(args.methods), n_demands=args.demands, seed=args.seed, n_directions=args.directions)
     with writer:  # commits on success, removes the staged files on any error
-        writer.write_text("compare.json", report_json(result.to_dict() | {"set": source, "channels": channels}))
+        writer.discard(*FIGURES)  # those not written below
+        writer.write_text("compare.json", report_json(result.to_dict() | {"set": source, "channels": channels, "units": units}))
         buf = io.StringIO()
         csv.writer(buf, lineterminator="\n").writerows(
             [[repr(v) if isinstance(v, float) else v for v in row] for row in result.to_csv_rows()])
@@ -101,19 +114,14 @@ def run(args: argparse.Namespace) -> int:
         print(f"{source}: k = {ams.k}, m = {ams.m}, {result.n_demands:,} demands inside and outside the AMS, seed {result.seed}")
         print(table_text(rows, ["allocator", "coverage", "coverage error", "max error inside", "mean error outside",
                                 "limit violations", "µs/demand"]))
-        print(f"wrote {', '.join(str(p) for p in writer.written)}")
+        for line in written_lines(writer):
+            print(line)
     return 0
 
 
 def _file_channels(path: Path, k: int) -> list[str] | None:
     """The channel names a set file gives (its ``channels`` list of k strings), else None."""
-    import json
-
-    try:
-        data = json.loads(Path(path).read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return None
-    names = data.get("channels") if isinstance(data, dict) else None
+    names = set_file_field(path, "channels")
     if isinstance(names, list) and len(names) == k and all(isinstance(c, str) for c in names):
         return names
     return None

@@ -5,21 +5,30 @@ from __future__ import annotations
 import argparse
 import csv
 import io
+from functools import partial
 
 import numpy as np
 
 from ._common import (
+    REPORT_UNITS_NOTE,
     executor_args,
     output_args,
     plant_arg,
     report_json,
     requirements_arg,
     requirements_from_args,
+    requirements_si,
+    stage,
     sweep_executor,
     table_text,
+    units_field,
+    written_lines,
 )
 
-__all__ = ["add_parser", "run"]
+__all__ = ["FIGURES", "add_parser", "run"]
+
+#: The figures ``alloc failures`` writes (a run that does not write one removes the earlier run's copy).
+FIGURES: tuple[str, ...] = ("failures.png",)
 
 
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -35,7 +44,7 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     fl.add_argument("--order", type=int, choices=(1, 2), default=1, help="1: single failures; 2: single and double")
     fl.add_argument("--tilt-deg", type=float, metavar="PHI", help="tilt magnitude with the file's sign pattern (default: the file's tilts)")
     executor_args(fl, default="process", what="the cases")
-    output_args(fl, "failures-out", quiet="no table")
+    output_args(fl, "failures-out")
     return fl
 
 
@@ -54,18 +63,24 @@ def run(args: argparse.Namespace) -> int:
         :func:`alloc.cli.main` turns into status 2.
     """
     from ..aircraft import load_plant
-    from ..controllability.failures import analyse_failures
+    from ..controllability.failures import analyse_failures, failure_combinations
     from ..runtime.files import AtomicWriter
 
     plant = load_plant(args.plant)
     req = requirements_from_args(args)
     tilts = None if args.tilt_deg is None else np.sign(plant.tilts_rad) * np.radians(args.tilt_deg)
     writer = AtomicWriter(args.out)
-    with sweep_executor(args.executor, None, args.scheduler) as ex:
-        analysis = analyse_failures(plant, req, order=args.order, tilts=tilts, map=ex.map)
+    n_cases = len(failure_combinations(plant, args.order))
+    with sweep_executor(args.executor, None, args.scheduler) as ex, \
+            stage("failure cases", n_cases, unit="case", quiet=args.quiet) as done:
+        analysis = analyse_failures(plant, req, order=args.order, tilts=tilts, map=partial(ex.map, progress=done.update))
     nominal, cases, rows = analysis.nominal, analysis.cases, analysis.rows()
     with writer:  # commits on success, removes the staged files on any error
-        writer.write_text("failures.json", report_json(analysis.to_dict()))
+        writer.discard(*FIGURES)  # those not written below
+        note = REPORT_UNITS_NOTE + ("; hover_violation and acai are distances in the space of these channels "
+                                    "(unscaled, so in their mixed units)")
+        writer.write_text("failures.json", report_json(analysis.to_dict() | {
+            "requirements": requirements_si(nominal.requirements), "units": units_field(nominal.channels, note=note)}))
         buf = io.StringIO()
         csv.writer(buf, lineterminator="\n").writerows(analysis.csv_rows())
         writer.write_text("failures.csv", buf.getvalue())
@@ -74,7 +89,6 @@ def run(args: argparse.Namespace) -> int:
 
             plots.plot_failure_cases(rows, writer.path("failures.png"),
                                      title=f"{plant.name}: rotor failures against the RMS ({', '.join(nominal.channels)}), worst first")
-    written = writer.written
     if not args.quiet:
         table = [[r["case"], "yes" if r["hover_possible"] else f"LOST by {r['hover_violation']:.3g}",
                   "yes" if r["controllable"] else "no", f"{r['required_scale']:.3f}", f"{r['disturbance_scale']:.3f}", f"{r['acai']:+.4g}",
@@ -85,5 +99,6 @@ def run(args: argparse.Namespace) -> int:
                                  "mean(m) grid", "min(m) grid", "failure grid"]))
         print("controllable (exact): required scale >= 1, every disturbance with every maneuver inside the failed AMS; "
               "grid columns: the paper's eq. 32 on the query directions (sampled)")
-        print(f"wrote {', '.join(str(p) for p in written)}")
+        for line in written_lines(writer):
+            print(line)
     return 0

@@ -8,19 +8,26 @@ import io
 from functools import partial
 
 from ._common import (
+    REPORT_UNITS_NOTE,
     executor_args,
     metrics_row,
     output_args,
     plant_arg,
-    progress_bar,
     report_json,
     requirements_arg,
     requirements_from_args,
+    requirements_si,
+    stage,
     sweep_executor,
     table_text,
+    units_field,
+    written_lines,
 )
 
-__all__ = ["add_parser", "run"]
+__all__ = ["FIGURES", "add_parser", "run"]
+
+#: The figures ``alloc rms`` writes (a run that does not write one removes the earlier run's copy).
+FIGURES: tuple[str, ...] = ("rms_sets.png",)
 
 
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -70,14 +77,10 @@ def run(args: argparse.Namespace) -> int:
     header = ["resolution", "directions", "mean(m) grid", "min(m) grid", "failure grid"]
     with writer:  # commits on success, removes the staged files on any error
         if args.study is not None:
-            bar = progress_bar(len(rms.study_levels(req, args.study)), args.quiet)
-            tick = None if bar is None else bar.update
-            try:
-                with sweep_executor(args.executor, None, args.scheduler) as ex:
-                    study = rms.resolution_study(plant, req, args.study, map=partial(ex.map, progress=tick))
-            finally:
-                if bar is not None:
-                    bar.close()
+            levels = rms.study_levels(req, args.study)
+            with sweep_executor(args.executor, None, args.scheduler) as ex, \
+                    stage(f"{args.study} study rows", len(levels), unit="row", quiet=args.quiet) as rows_done:
+                study = rms.resolution_study(plant, req, args.study, map=partial(ex.map, progress=rows_done.update))
             rows_res = study.rows
             table = PAPER_TABLE_DIRECTIONS if args.study == "directions" else PAPER_TABLE_ATTITUDE
             paper = {(" x ".join(map(str, c)) if args.study == "directions" else f"{c} x {c}"): (mean, mn, fail) for c, mean, mn, fail in table}
@@ -93,17 +96,21 @@ def run(args: argparse.Namespace) -> int:
             csv.writer(buf, lineterminator="\n").writerows(study.csv_rows())
             writer.write_text(f"rms_study_{args.study}.md", md)
             writer.write_text(f"rms_study_{args.study}.csv", buf.getvalue())
-            writer.write_text(f"rms_study_{args.study}.json", report_json(study.to_dict()))
-            written = writer.commit()
+            writer.write_text(f"rms_study_{args.study}.json", report_json(
+                study.to_dict() | {"requirements": requirements_si(study.requirements), "units": units_field(req.channels, note=REPORT_UNITS_NOTE)}))
+            writer.commit()
             if not args.quiet:
                 print(f"plant {plant.name}, {args.study} study, channels {', '.join(req.channels)}")
                 print(table_text(rows, full_header))
-                print(f"wrote {', '.join(str(p) for p in written)}")
+                for line in written_lines(writer):
+                    print(line)
             return 0
 
         res = rms.analyse(plant, req)
         failed_trims = res.failed_trims()
-        writer.write_text("rms.json", report_json(res.to_dict()))
+        writer.discard(*FIGURES)  # those not written below
+        writer.write_text("rms.json", report_json(
+            res.to_dict() | {"requirements": requirements_si(res.requirements), "units": units_field(res.channels, note=REPORT_UNITS_NOTE)}))
         with open(writer.path("rms.npz"), "wb") as fh:
             res.to_npz(fh)
         if not args.no_figures:
@@ -119,7 +126,6 @@ def run(args: argparse.Namespace) -> int:
                 binding_point=binding_point(res),
                 worst_point=res.worst_direction.a_required * res.worst_direction.direction,
             )
-    written = writer.written
     if not args.quiet:
         print(f"plant {plant.name}, channels {', '.join(res.channels)}, {res.n_directions:,} {res.direction_kind} directions, "
               f"{res.disturbance.points.shape[0]:,} disturbance points, {len(failed_trims)} failed trims")
@@ -127,7 +133,8 @@ def run(args: argparse.Namespace) -> int:
         for line in verdict_lines(res):
             print(line)
         print(f"{sum(res.seconds.values()):.3f} s (analysis; the exact check and the search are timed in bench/)")
-        print(f"wrote {', '.join(str(p) for p in written)}")
+        for line in written_lines(writer):
+            print(line)
     return 0
 
 
@@ -151,9 +158,9 @@ def verdict_lines(res) -> list[str]:
     import math
 
     ex, wd = res.exact, res.worst_direction
-    lines = [f"controllable (exact, every disturbance with every maneuver): {'yes' if ex.controllable else 'no'}; "
-             f"required_scale {ex.required_scale:.4f}, disturbance_scale {ex.disturbance_scale:.4f}, "
-             f"{ex.disturbance_points_outside:,} of {ex.n_points:,} disturbance points outside the AMS"]
+    lines = [(f"controllable (exact, every disturbance with every maneuver): {'yes' if ex.controllable else 'no'}; "
+              f"required_scale {ex.required_scale:.4f}, disturbance_scale {ex.disturbance_scale:.4f}, "
+              f"{ex.disturbance_points_outside:,} of {ex.n_points:,} disturbance points outside the AMS")]
     b = ex.required_binding
     if b is not None:
         src = res.disturbance.describe(b.point_index)

@@ -6,9 +6,13 @@ import argparse
 from pathlib import Path
 
 from ..rays import ALL_METHODS
-from ._common import load_set_arg, rows_output
+from ._common import check_rows_output, load_set_arg, rows_output
 
-__all__ = ["add_parser", "run"]
+__all__ = ["CONVENTION", "add_parser", "run"]
+
+#: What ``alloc scale`` writes (the ``convention`` field of its JSON).
+CONVENTION = ("scale: the largest λ >= 0 with origin + λ d in the set, for each direction d of the file "
+              "(d relative to the set's origin), in units of d's length; dimensionless")
 
 
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -38,8 +42,10 @@ def run(args: argparse.Namespace) -> int:
     from ..rays import solve_rays
     from ..runtime.files import load_rows
 
+    check_rows_output(args.out, "csv")  # a bad --out is refused before any work
     ams, _ = load_set_arg(args.set)
     d = load_rows(args.directions, what="directions", key="directions")
     res = solve_rays(ams, d, method=args.method)
-    rows_output(args.out, {"scale": res.scale, "status": res.status}, "csv")
+    rows_output(args.out, {"scale": res.scale, "status": res.status}, "csv",
+                extra={"set": str(args.set), "method": args.method, "convention": CONVENTION})
     return 0

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import AllocError
-from ._common import plant_arg, rows_output
+from ._common import check_rows_output, plant_arg, rows_output
 
 __all__ = ["add_parser", "run"]
 
@@ -49,6 +49,7 @@ def run(args: argparse.Namespace) -> int:
         trim,
     )
 
+    check_rows_output(args.out, "csv")  # a bad --out is refused before any work
     plant = load_plant(args.plant)
     lim = np.array(args.limits)
     if np.any(lim <= 0):

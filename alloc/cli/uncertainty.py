@@ -7,19 +7,27 @@ from functools import partial
 
 from ..errors import AllocError
 from ._common import (
+    REPORT_UNITS_NOTE,
     executor_args,
     output_args,
     plant_arg,
-    progress_bar,
+    positive_int,
     report_json,
     requirements_arg,
     requirements_from_args,
+    requirements_si,
     seed_int,
+    stage,
     sweep_executor,
     table_text,
+    units_field,
+    written_lines,
 )
 
-__all__ = ["add_parser", "run"]
+__all__ = ["FIGURES", "add_parser", "run"]
+
+#: The figures ``alloc uncertainty`` writes (a run that does not write one removes the earlier run's copy).
+FIGURES: tuple[str, ...] = ("uncertainty.png",)
 
 
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -28,7 +36,8 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
         "uncertainty",
         help="probabilistic controllability: Monte Carlo of the RMS/AMS margins over the plant's parameter uncertainty",
         description="Samples the plant file's [uncertainty] (Latin hypercube or scrambled Sobol), recomputes RMS and AMS per "
-        "sample, and reports per direction P(m >= 0) and the metrics' distribution with its Monte Carlo error.",
+        "sample, and reports per direction P(m >= 0) and the metrics' distribution with its Monte Carlo error.  "
+        "A plant without an [uncertainty] table has nothing to sample and is refused.",
     )
     plant_arg(un)
     requirements_arg(un)
@@ -36,7 +45,7 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     un.add_argument("--seed", type=seed_int, default=0, metavar="S", help="seed of the sampler (default 0)")
     un.add_argument("--sampler", choices=("lhs", "sobol"), default="lhs", help="Latin hypercube (default) or scrambled Sobol")
     executor_args(un, default="process", what="the samples")
-    un.add_argument("--workers", type=int, metavar="N", help="workers (default: all cores)")
+    un.add_argument("--workers", type=positive_int, metavar="N", help="worker processes, an integer >= 1 (default: one per core)")
     output_args(un, "uncertainty-out")
     return un
 
@@ -58,27 +67,32 @@ def run(args: argparse.Namespace) -> int:
     import time
 
     from ..aircraft import load_plant
-    from ..controllability.uncertainty import METRICS, analyse_uncertainty
+    from ..controllability.uncertainty import (
+        METRICS,
+        analyse_uncertainty,
+        check_uncertain,
+    )
     from ..runtime.files import AtomicWriter
 
     plant = load_plant(args.plant)
+    check_uncertain(plant)
     req = requirements_from_args(args)
     if args.samples < 1:
         raise AllocError(f"--samples must be a positive number; got {args.samples}")
+    if args.executor == "serial" and args.workers not in (None, 1):
+        raise AllocError(f"--workers {args.workers} needs --executor process or dask; --executor serial runs one sample at a time")
     writer = AtomicWriter(args.out)
-    bar = progress_bar(args.samples, args.quiet)
     t0 = time.perf_counter()
-    try:
-        with sweep_executor(args.executor, args.workers, args.scheduler) as ex:
+    with sweep_executor(args.executor, args.workers, args.scheduler) as ex:
+        with stage("Monte Carlo samples", args.samples, unit="sample", quiet=args.quiet) as done:
             res = analyse_uncertainty(plant, req, n_samples=args.samples, seed=args.seed, sampler=args.sampler,
-                                      map=partial(ex.map, progress=None if bar is None else bar.update))
-            kind, workers = ex.kind, ex.workers
-    finally:
-        if bar is not None:
-            bar.close()
+                                      map=partial(ex.map, progress=done.update))
+        kind, workers = ex.kind, ex.workers
     elapsed = time.perf_counter() - t0
     summary = res.to_dict() | {"executor": kind, "workers": workers, "seconds": elapsed}
+    summary |= {"requirements": requirements_si(req), "units": units_field(req.channels, note=REPORT_UNITS_NOTE)}
     with writer:  # commits on success, removes the staged files on any error
+        writer.discard(*FIGURES)  # those not written below
         writer.write_text("uncertainty.json", report_json(summary))
         with open(writer.path("uncertainty.npz"), "wb") as fh:
             res.to_npz(fh)
@@ -90,9 +104,8 @@ def run(args: argparse.Namespace) -> int:
                  "P(eq. 31 on the grid)": res.convergence("grid_controllable"),
                  "mean of min(m)": res.convergence("min_margin")},
                 res.probability, writer.path("uncertainty.png"),
-                title=f"{plant.name}: {res.n_samples} {args.sampler} samples of {', '.join(sorted(plant.uncertainty)) or 'no parameters'}",
+                title=f"{plant.name}: {res.n_samples} {args.sampler} samples of {', '.join(sorted(plant.uncertainty))}",
             )
-    written = writer.written
     if not args.quiet:
         rows = []
         for name in METRICS:
@@ -103,5 +116,6 @@ def run(args: argparse.Namespace) -> int:
         print(table_text(rows, ["metric", "mean", "MC std err", "5 %", "50 %", "95 %"]))
         print(f"directions with P(m >= 0) < 1: {summary['directions_with_probability_below_1']} of {summary['n_directions']}; "
               f"lowest P = {summary['min_direction_probability']:.3f}")
-        print(f"wrote {', '.join(str(p) for p in written)}")
+        for line in written_lines(writer):
+            print(line)
     return 0

@@ -10,15 +10,21 @@ from ..rays import ALL_METHODS
 from ._common import (
     fmt_ratio,
     fmt_time,
-    progress_bar,
     report_json,
     seed_int,
     set_from_args,
     set_source_args,
+    set_units,
+    stage,
     table_text,
+    written_lines,
 )
 
-__all__ = ["add_parser", "run"]
+__all__ = ["FIGURES", "add_parser", "run"]
+
+#: The figures ``alloc verify`` writes; a run that does not write one (``--no-figures``, or no method
+#: besides the reference) removes the earlier run's copy, so no stale figure sits beside the new report.
+FIGURES: tuple[str, ...] = ("verify_scale.png", "verify_time.png", "verify_error.png")
 
 
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -36,9 +42,9 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     v.add_argument("--methods", nargs="+", metavar="M", choices=ALL_METHODS, help="methods to compare (default: all installed)")
     v.add_argument("--reference", default="lp:highs", choices=ALL_METHODS, metavar="M", help="reference method (default lp:highs)")
     v.add_argument("--single-calls", type=int, default=2000, metavar="N", help="single-direction calls timed per geometric method (default 2000)")
-    v.add_argument("--out", type=Path, default=Path("verify-out"), metavar="DIR", help="output folder (default verify-out)")
-    v.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
-    v.add_argument("--quiet", action="store_true", help="no progress bar and no table")
+    v.add_argument("--out", type=Path, default=Path("verify-out"), metavar="DIR", help="output folder (default verify-out; made only when the run succeeds)")
+    v.add_argument("--no-figures", action="store_true", help="skip the PNG figures (and remove an earlier run's from --out)")
+    v.add_argument("--quiet", action="store_true", help="no progress (a bar on a terminal, one line per stage otherwise) and no table")
     return v
 
 
@@ -55,8 +61,8 @@ def run(args: argparse.Namespace) -> int:
     int
         0 when every method agrees with the reference, 1 when a disagreement was found.
     """
-    from ..rays import lp
-    from ..rays.verify import verify
+    from ..rays.methods import get_method
+    from ..rays.verify import select_methods, verify
     from ..runtime.files import AtomicWriter, load_rows
 
     if args.directions < 1:
@@ -69,12 +75,9 @@ def run(args: argparse.Namespace) -> int:
         directions = load_rows(args.directions_file, what="directions", key="directions")
     writer = AtomicWriter(args.out)  # checks the folder before the long run
     n = args.directions if directions is None else directions.shape[0]
-    if args.methods is None:
-        n_lp = len(lp.available_lp_methods())
-    else:
-        n_lp = len({m for m in args.methods + [args.reference] if m in lp.LP_METHODS})
-    bar = progress_bar(n * n_lp, args.quiet)
-    try:
+    order, _ = select_methods(ams, args.methods, args.reference)  # bad methods are refused before any work
+    n_lp = sum(1 for m in order if get_method(m).is_lp)
+    with stage("LP solves", n * n_lp, unit="LP", quiet=args.quiet) as lps:
         report = verify(
             ams,
             n_directions=args.directions,
@@ -83,14 +86,14 @@ def run(args: argparse.Namespace) -> int:
             methods=args.methods,
             reference=args.reference,
             single_calls=args.single_calls,
-            progress=None if bar is None else bar.update,
+            progress=lps.update,
         )
-    finally:
-        if bar is not None:
-            bar.close()
 
     with writer:  # commits on success, removes the staged files on any error
-        writer.write_text("verify.json", report_json(report.to_dict(source)))
+        writer.discard(*FIGURES)  # those not written below
+        data = report.to_dict(source)
+        data["set"]["units"] = set_units(args)
+        writer.write_text("verify.json", report_json(data))
         with open(writer.path("verify.npz"), "wb") as fh:
             report.to_npz(fh)
         if not args.no_figures:
@@ -120,8 +123,6 @@ def run(args: argparse.Namespace) -> int:
                     writer.path("verify_error.png"),
                     title=f"relative disagreement with {report.reference} — {label}",
                 )
-    written = writer.written
-
     if not args.quiet:
         rows = []
         for name, rep in report.methods.items():
@@ -139,6 +140,9 @@ def run(args: argparse.Namespace) -> int:
         header = ["method", "max rel err", "over tol", "time/direction", "median call", "speed-up vs scipy"]
         print(f"{source} (k = {ams.k}, m = {ams.m}, {ams.n_facets} facets), {report.n_directions:,} directions; reference {report.reference}")
         print(table_text(rows, header))
-        print(f"wrote {', '.join(str(p) for p in written)}")
+        for name, why in report.left_out.items():
+            print(f"left out: {name} ({why})")
+        for line in written_lines(writer):
+            print(line)
     bad = report.disagreements()
     return 1 if bad else 0

@@ -7,7 +7,8 @@ scrambled Sobol, seeded) and mapped through each distribution's inverse CDF;
 every sample's RMS and AMS are recomputed along the same query directions.
 The report gives, per direction, the probability that the margin is
 non-negative, and the distribution of the overall metrics with its Monte
-Carlo standard error.
+Carlo standard error.  A plant without an ``[uncertainty]`` table has nothing
+to sample and is refused (:func:`check_uncertain`).
 """
 
 from __future__ import annotations
@@ -27,7 +28,16 @@ from .margins import margin_stats_per_row
 from .requirements import Requirements
 from .rms import analyse
 
-__all__ = ["SAMPLERS", "ScaledAero", "MovedCentreAero", "sample_parameters", "perturbed_plant", "UncertaintyResult", "analyse_uncertainty"]
+__all__ = [
+    "SAMPLERS",
+    "MovedCentreAero",
+    "ScaledAero",
+    "UncertaintyResult",
+    "analyse_uncertainty",
+    "check_uncertain",
+    "perturbed_plant",
+    "sample_parameters",
+]
 
 SAMPLERS: tuple[str, ...] = ("lhs", "sobol")
 
@@ -150,6 +160,28 @@ def sample_parameters(plant: Plant, n: int, *, seed: int = 0, sampler: str = "lh
     return out
 
 
+def check_uncertain(plant: Plant) -> None:
+    """Refuse a plant with nothing to sample: no ``[uncertainty]`` table (every sample would be the nominal plant).
+
+    Parameters
+    ----------
+    plant : Plant
+
+    Raises
+    ------
+    InputError
+        ``plant.uncertainty`` is empty; the message names the plant and the
+        parameters a plant file's ``[uncertainty]`` table can give.
+    """
+    if not isinstance(plant, Plant):
+        raise InputError(f"plant must be a Plant; got {type(plant).__name__}")
+    if not plant.uncertainty:
+        raise InputError(
+            f"plant {plant.name!r} has no [uncertainty] table: nothing to sample (every sample would be the nominal plant); "
+            f"give its plant file an [uncertainty] table of {', '.join(UNCERTAIN_PARAMETERS)}, or use alloc rms for the nominal plant"
+        )
+
+
 def _shift(position: np.ndarray, offset: np.ndarray) -> np.ndarray:
     return position - offset
 
@@ -172,8 +204,8 @@ def perturbed_plant(plant: Plant, sample: dict[str, np.ndarray]) -> Plant:
         changes["rotors"] = tuple(replace(r, position_m=_shift(r.position_m, off)) for r in plant.rotors)
         if plant.aero is not None:
             a = plant.aero
-            move_s = lambda s: None if s is None else LiftingSurface(s.area_m2, s.span_m, s.chord_m, _shift(s.position_m, off))  # noqa: E731
-            move_b = lambda b: None if b is None else Body(b.length_m, b.diameter_m, _shift(b.position_m, off))  # noqa: E731
+            move_s = lambda s: None if s is None else LiftingSurface(s.area_m2, s.span_m, s.chord_m, _shift(s.position_m, off))
+            move_b = lambda b: None if b is None else Body(b.length_m, b.diameter_m, _shift(b.position_m, off))
             changes["aero"] = Aero(a.area_m2, a.span_m, a.chord_m, move_s(a.wing), move_s(a.horizontal_tail), move_s(a.vertical_tail),
                                    move_b(a.fuselage), tuple(move_b(b) for b in a.booms))
     return replace(plant, **changes)
@@ -363,6 +395,8 @@ def analyse_uncertainty(
     Parameters
     ----------
     plant : Plant
+        Its ``uncertainty`` (the plant file's ``[uncertainty]`` table) gives
+        the distributions; it must not be empty.
     req : Requirements, optional
         Default: the paper's, all four channels.
     n_samples : int
@@ -381,7 +415,14 @@ def analyse_uncertainty(
     Returns
     -------
     UncertaintyResult
+
+    Raises
+    ------
+    InputError
+        The plant has no ``[uncertainty]`` table (:func:`check_uncertain`):
+        there is nothing to sample.
     """
+    check_uncertain(plant)
     req = Requirements() if req is None else req
     samples = sample_parameters(plant, n_samples, seed=seed, sampler=sampler)
     from .rms import query_directions

@@ -28,9 +28,9 @@ from ..geometry.ams import AttainableMomentSet
 from ..geometry.directions import uniform_directions
 from . import lp
 from .methods import EXACT_TOL, INTERIOR_POINT_TOL, get_method
-from .solve import available_methods, check_method, solve_rays
+from .solve import ALL_METHODS, available_methods, check_method, solve_rays
 
-__all__ = ["MethodReport", "VerifyReport", "verify", "default_tolerance", "relative_error"]
+__all__ = ["MethodReport", "VerifyReport", "default_tolerance", "relative_error", "select_methods", "verify"]
 
 __all__ += ["EXACT_TOL", "INTERIOR_POINT_TOL"]
 
@@ -170,6 +170,10 @@ class VerifyReport:
         Seed of the random directions (None when they came from the caller).
     reference : str
     methods : dict of str to MethodReport
+    left_out : dict of str to str
+        Methods of the default selection that were not run, each with why
+        (it does not apply to this set, e.g. ``triangles`` needs k = 3, or its
+        package is not installed); empty when the caller chose the methods.
     """
 
     ams: AttainableMomentSet
@@ -177,6 +181,7 @@ class VerifyReport:
     seed: int | None
     reference: str
     methods: dict[str, MethodReport] = field(default_factory=dict)
+    left_out: dict[str, str] = field(default_factory=dict)
 
     @property
     def n_directions(self) -> int:
@@ -195,11 +200,13 @@ class VerifyReport:
             "set": ams.to_dict() | {"source": source, "k": ams.k, "m": ams.m, "n_facets": ams.n_facets},
             "methods": {name: rep.summary() for name, rep in self.methods.items()},
             "disagreements": self.disagreements(),
+            "left_out": dict(self.left_out),
             "notes": {
                 "rel_err": "|λ - λ_ref| / max(|λ_ref|, 1e-12 size/|d|), per direction",
                 "total_s": "wall time for all directions: LP methods build their model and solve one LP per direction; "
                 "geometric methods make one vectorised call on a fresh set (precomputation included), median of 3",
                 "speedup_vs_scipy": "scipy total_s / method total_s, measured in this run",
+                "left_out": "methods of the default selection not run on this set, with the reason",
             },
         }
 
@@ -276,6 +283,65 @@ def _time_geometric(
     return res.scale, res.status, float(np.median(totals)), float(np.median(batches)), per_call
 
 
+def select_methods(
+    ams: AttainableMomentSet, methods: Sequence[str] | None = None, reference: str = "lp:highs"
+) -> tuple[list[str], dict[str, str]]:
+    """The methods :func:`verify` runs on ``ams``, in order, and those the default selection leaves out, with why.
+
+    Parameters
+    ----------
+    ams : AttainableMomentSet
+    methods : sequence of str, optional
+        The caller's methods; None selects every installed method that
+        applies to the set.
+    reference : str
+        Always run, first.
+
+    Returns
+    -------
+    order : list of str
+        The reference first, then the other methods in the given (or the
+        method table's) order.
+    left_out : dict of str to str
+        With ``methods=None``: each known method not run and the reason (it
+        does not apply to this set, e.g. ``triangles`` needs k = 3, or its
+        package is not installed).  Empty when the caller chose.
+
+    Raises
+    ------
+    UnknownMethodError
+        An unknown method name.
+    InputError
+        A chosen method does not apply to the set.
+    SolverUnavailableError
+        A chosen LP method's package is not installed.
+    """
+    reference = check_method(reference)
+    left_out: dict[str, str] = {}
+    if methods is None:
+        installed = available_methods()
+        chosen = [m for m in installed if get_method(m).applies(ams)]
+        for m in ALL_METHODS:
+            if m == reference:
+                continue
+            if m not in installed:
+                left_out[m] = "its solver package is not installed"
+            elif m not in chosen:
+                left_out[m] = str(get_method(m).requirement(ams))
+    else:
+        chosen = [check_method(m) for m in methods]
+        for m in chosen:
+            why = get_method(m).requirement(ams)
+            if why is not None:
+                raise InputError(f"method {m!r} does not apply to this set (k = {ams.k}, rank {ams.rank}): {why}")
+    if reference not in chosen:
+        chosen.insert(0, reference)
+    for m in chosen:
+        if get_method(m).is_lp and m not in lp.available_lp_methods():
+            lp.make_lp_solver(m, ams)  # raises SolverUnavailableError naming the package
+    return [reference] + [m for m in dict.fromkeys(chosen) if m != reference], left_out
+
+
 def verify(
     ams: AttainableMomentSet,
     *,
@@ -304,7 +370,8 @@ def verify(
     methods : sequence of str, optional
         Methods to compare (default: every installed method that applies to
         the set; ``"triangles"`` needs k = 3 and a full-dimensional set).
-        The reference is always included.
+        The reference is always included.  What the default selection left
+        out, and why, is :attr:`VerifyReport.left_out`.
     reference : str
         The method every other is compared with.
     tolerance : float, optional
@@ -331,25 +398,12 @@ def verify(
     else:
         d = as_directions(directions, ams.k)
         used_seed = None
-    if methods is None:
-        chosen = [m for m in available_methods() if get_method(m).applies(ams)]
-    else:
-        chosen = [check_method(m) for m in methods]
-        for m in chosen:
-            why = get_method(m).requirement(ams)
-            if why is not None:
-                raise InputError(f"method {m!r} does not apply to this set (k = {ams.k}, rank {ams.rank}): {why}")
-    if reference not in chosen:
-        chosen.insert(0, reference)
-    for m in chosen:
-        if get_method(m).is_lp and m not in lp.available_lp_methods():
-            lp.make_lp_solver(m, ams)  # raises SolverUnavailableError naming the package
+    order, left_out = select_methods(ams, methods, reference)
     if tolerance is not None and not tolerance > 0:
         raise InputError(f"tolerance must be a positive number; got {tolerance!r}")
 
     rng = np.random.default_rng(seed)
     raw: dict[str, tuple] = {}
-    order = [reference] + [m for m in chosen if m != reference]
     for m in order:
         if not get_method(m).is_lp:
             raw[m] = _time_geometric(ams, d, m, repeats=repeats, single_calls=single_calls, rng=rng)
@@ -381,5 +435,5 @@ def verify(
             speedup_vs_fastest_lp=fastest_lp / total,
             single_speedup_vs_scipy=scipy_call / float(np.median(per_call)),
         )
-    return VerifyReport(ams=ams, directions=d, seed=used_seed, reference=reference, methods=reports)
+    return VerifyReport(ams=ams, directions=d, seed=used_seed, reference=reference, methods=reports, left_out=left_out)
 

@@ -274,3 +274,38 @@ def test_reports_carry_their_provenance(tmp_path):
     assert prov["packages"]["numpy"] == numpy.__version__ and prov["packages"]["scipy"] == scipy.__version__
     assert prov["cores"] >= 1 and prov["python"].count(".") == 2 and prov["timestamp"].endswith("+00:00")
     assert isinstance(prov["command"], str) and prov["cpu"]
+
+
+@pytest.mark.parametrize("command", ["verify", "compare"])
+def test_channels_with_a_set_is_refused_in_one_line(command, capsys):
+    """``--channels`` picks the rows of a plant's AMS; a set file has its own rows, so the combination is refused."""
+    assert run_cli([command, "--set", "rotor8", "--channels", "n_z", "p_dot"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [("alloc: error: --channels applies to --plant only; the set 'rotor8' has its own channels "
+                    "(n_z, p_dot, r_dot): drop --channels, or use --plant NAME --channels ...")]
+
+
+def test_select_methods_says_what_the_default_leaves_out_and_why():
+    from alloc.rays import lp
+    from alloc.rays.verify import select_methods
+
+    order, left_out = select_methods(random_set(4, 6, seed=0))
+    assert order[0] == "lp:highs" and "triangles" not in order and {"hrep", "qhull"} <= set(order)
+    assert left_out["triangles"] == "it is the paper's 3-D solver and the set has k = 4"
+    for name in lp.LP_METHODS:
+        assert (name in order) != (left_out.get(name) == "its solver package is not installed")
+    order3, left_out3 = select_methods(random_set(3, 6, seed=0))
+    assert "triangles" in order3 and "triangles" not in left_out3
+    assert select_methods(random_set(4, 6, seed=0), ["hrep"]) == (["lp:highs", "hrep"], {})  # the caller chose: nothing left out
+
+
+def test_verify_table_and_report_say_when_triangles_was_left_out(tmp_path, capsys):
+    out = tmp_path / "v4"
+    argv = ["verify", "--channels", "n_z", "p_dot", "q_dot", "r_dot", "--directions", "20", "--single-calls", "5",
+            "--no-figures", "--out", str(out)]
+    assert main(argv) == 0
+    printed = capsys.readouterr().out.splitlines()
+    assert "left out: triangles (it is the paper's 3-D solver and the set has k = 4)" in printed
+    data = json.loads((out / "verify.json").read_text())
+    assert data["left_out"]["triangles"] == "it is the paper's 3-D solver and the set has k = 4"
+    assert "triangles" not in data["methods"]
