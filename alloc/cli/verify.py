@@ -61,6 +61,7 @@ def run(args: argparse.Namespace) -> int:
     int
         0 when every method agrees with the reference, 1 when a disagreement was found.
     """
+    from .._validate import as_directions
     from ..rays.methods import get_method
     from ..rays.verify import select_methods, verify
     from ..runtime.files import AtomicWriter, load_rows
@@ -72,7 +73,8 @@ def run(args: argparse.Namespace) -> int:
     ams, source = set_from_args(args)
     directions = None
     if args.directions_file is not None:
-        directions = load_rows(args.directions_file, what="directions", key="directions")
+        directions = as_directions(load_rows(args.directions_file, what="directions", key="directions"), ams.k,
+                                   f"directions file {str(args.directions_file)!r}")  # refused before any work
     writer = AtomicWriter(args.out)  # checks the folder before the long run
     n = args.directions if directions is None else directions.shape[0]
     order, _ = select_methods(ams, args.methods, args.reference)  # bad methods are refused before any work

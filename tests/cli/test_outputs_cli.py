@@ -142,6 +142,7 @@ def test_a_failed_run_removes_no_figure(tmp_path, capsys):
     bad.write_text(json.dumps([[1.0, 0.0]]))
     assert run_cli(["verify", "--directions-file", str(bad), "--no-figures", "--out", str(out)]) == 2
     assert (out / "verify_scale.png").read_bytes() == b"earlier"
+    assert f"directions file '{bad}' must have shape (n, 3)" in one_error_line(capsys)  # before any stage began
 
 
 @pytest.mark.parametrize("value", ["0", "-2", "two"])
