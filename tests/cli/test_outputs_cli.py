@@ -224,3 +224,15 @@ def test_quiet_commands_report_no_progress(tmp_path, capsys):
                  "--out", str(tmp_path / "v")]) == 0
     captured = capsys.readouterr()
     assert captured.err == "" and captured.out == ""
+
+
+def test_scale_json_states_what_lambda_is(tmp_path):
+    d = np.array([[1.0, 0.0, 0.0], [0.0, 2.0, 0.0]])
+    rows = tmp_path / "d.json"
+    rows.write_text(json.dumps({"directions": d.tolist()}))
+    out = tmp_path / "lam.json"
+    assert main(["scale", "--set", "rotor8", "--directions", str(rows), "--out", str(out)]) == 0
+    data = json.loads(out.read_text())
+    assert data["convention"].startswith("scale: the largest λ >= 0 with origin + λ d in the set")
+    assert_allclose(data["scale"], boundary_scale(ROTOR8, d), rtol=1e-15)
+    assert data["status"] == ["optimal", "optimal"] and data["set"] == "rotor8"
