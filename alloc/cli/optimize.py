@@ -13,22 +13,30 @@ from ..controllability.design_set import (
     RMS_SOURCES,
 )
 from ._common import (
+    REPORT_UNITS_NOTE,
     executor_args,
     output_args,
     plant_arg,
     report_json,
     requirements_arg,
     requirements_from_args,
+    requirements_si,
     seed_int,
+    stage,
     sweep_executor,
     table_text,
+    units_field,
+    written_lines,
 )
 
 if TYPE_CHECKING:
     from ..controllability.design import DesignProblem, DesignStudy
     from ..runtime.files import AtomicWriter
 
-__all__ = ["add_parser", "report_text", "run"]
+__all__ = ["FIGURES", "add_parser", "report_text", "run"]
+
+#: The figures ``alloc optimize`` writes (removed from the output folder when a run does not write them).
+FIGURES: tuple[str, ...] = ("optimize_sweep.png", "optimize_sets.png", "optimize_cdf.png")
 
 
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -63,7 +71,7 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     o.add_argument("--failure-weight", type=float, default=1.0, metavar="W", help="weight of the failure term (default 1)")
     o.add_argument("--seed", type=seed_int, default=0, metavar="S", help="seed of the optimizers (default 0)")
     executor_args(o, default="serial", what="DE populations", note=": one evaluation takes about 0.25 ms, less than shipping it")
-    output_args(o, "optimize-out", figures="the PNG figures", quiet="no table")
+    output_args(o, "optimize-out", figures="the PNG figures")
     return o
 
 
@@ -104,30 +112,29 @@ def run(args: argparse.Namespace) -> int:
     limit = design.DEFAULT_CONDITION_LIMIT if args.condition_limit is None else args.condition_limit
     writer = AtomicWriter(args.out)
 
-    def stage(text: str) -> None:
-        if not args.quiet:
-            print(f"alloc optimize: {text} ...", file=sys.stderr, flush=True)
-
-    stage(f"RMS of {plant.name} ({args.rms_source})")
     t0 = time.perf_counter()
-    problem = design.DesignProblem(plant, req, condition_limit=limit, failure_objective=args.failure_objective,
-                                   failure_weight=args.failure_weight, objective=args.objective, rms_source=args.rms_source,
-                                   channels=channels, cost_vertices=args.cost_vertices, condition_definition=args.condition)
+    with stage(f"RMS of {plant.name} ({args.rms_source})", 1, unit="RMS", quiet=args.quiet) as st:
+        problem = design.DesignProblem(plant, req, condition_limit=limit, failure_objective=args.failure_objective,
+                                       failure_weight=args.failure_weight, objective=args.objective, rms_source=args.rms_source,
+                                       channels=channels, cost_vertices=args.cost_vertices, condition_definition=args.condition)
+        st.update(1)
     rms_seconds = time.perf_counter() - t0
     with sweep_executor(args.executor, None, args.scheduler) as ex:
         pool = None if ex.kind == "serial" else (lambda fn, xs: ex.map(fn, list(xs)))
-        study = design.design_study(problem, mode=args.mode, seed=args.seed, map=pool, progress=stage)
+        study = design.design_study(problem, mode=args.mode, seed=args.seed, map=pool,
+                                    stages=lambda desc, total, unit: stage(desc, total, unit=unit, quiet=args.quiet))
     seconds = {"rms": rms_seconds} | study.seconds
-    data = study.to_dict() | {"seconds": seconds}
+    data = study.to_dict() | {"seconds": seconds, "requirements": requirements_si(req),
+                              "units": units_field(problem.channels, note=REPORT_UNITS_NOTE)}
     with writer:  # commits on success, removes the staged files on any error
+        writer.discard(*FIGURES)  # an earlier run's figures must not sit beside this run's report
         writer.write_text("optimize.json", report_json(data))
         if not args.no_figures:
             _figures(problem, study, writer, args)
-    written = writer.written
     if not args.quiet:
         print(report_text(study))
         print("seconds: " + ", ".join(f"{k} {v:.4g}" for k, v in seconds.items()))
-        print(f"wrote {', '.join(str(p) for p in written)}")
+        print("\n".join(written_lines(writer)))
     if not study.feasible:
         for name, reason in study.infeasible.items():
             print(f"alloc optimize: {name}: {reason}", file=sys.stderr)

@@ -105,6 +105,7 @@ def run(args: argparse.Namespace) -> int:
                  "mean of min(m)": res.convergence("min_margin")},
                 res.probability, writer.path("uncertainty.png"),
                 title=f"{plant.name}: {res.n_samples} {args.sampler} samples of {', '.join(sorted(plant.uncertainty))}",
+                n_samples=res.n_samples,
             )
     if not args.quiet:
         rows = []

@@ -112,6 +112,7 @@ def run(args: argparse.Namespace) -> int:
                     {name: report.methods[name].rel_err for name in others},
                     writer.path("verify_scale.png"),
                     title=f"λ against {report.reference} — {label}",
+                    tolerances={name: report.methods[name].tolerance for name in others},
                 )
             plots.plot_time_histogram(
                 {name: rep.per_call_s for name, rep in report.methods.items()},

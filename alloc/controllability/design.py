@@ -16,6 +16,7 @@ from __future__ import annotations
 import time
 import warnings
 from collections.abc import Callable, Sequence
+from contextlib import AbstractContextManager
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -58,6 +59,8 @@ __all__ = [
 #: more effective in its strongest direction than in its weakest; evtol8's
 #: preliminary design (φ = 5°) has 4.4 and the constraint binds near φ = 20°.
 DEFAULT_CONDITION_LIMIT = 10.0
+#: The sweep's step [deg] and the generations of each differential evolution of :func:`design_study`.
+SWEEP_STEP_DEG, SINGLE_MAXITER, MULTI_MAXITER = 0.1, 200, 150
 #: Cost of a design whose AMS does not contain hover (no finite margin exists).
 INFEASIBLE_COST = 1e12
 
@@ -650,7 +653,9 @@ class DesignProblem:
         return self.condition_number(tilts) <= self.condition_limit * (1 + slack) and all(g(tilts) <= slack for g in self.extra_constraints)
 
 
-def sweep(problem: DesignProblem, param: TiltParameterisation, step_deg: float = 0.1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def sweep(
+    problem: DesignProblem, param: TiltParameterisation, step_deg: float = 0.1, *, progress: Callable[[int], None] | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Dense sweep of a single-variable parameterisation: angles [deg], cost, condition number.
 
     Parameters
@@ -662,6 +667,8 @@ def sweep(problem: DesignProblem, param: TiltParameterisation, step_deg: float =
     step_deg : float
         Approximate spacing of the angles [deg]; the bounds are split into
         ``round((upper - lower) / step_deg)`` equal steps.
+    progress : callable, optional
+        Called with 1 after each angle.
 
     Returns
     -------
@@ -680,9 +687,13 @@ def sweep(problem: DesignProblem, param: TiltParameterisation, step_deg: float =
     if param.n_vars != 1:
         raise InputError(f"a sweep needs a single-variable parameterisation; this one has {param.n_vars}")
     lo, hi = np.degrees(param.lower_rad[0]), np.degrees(param.upper_rad[0])
-    angles = np.linspace(lo, hi, int(round((hi - lo) / step_deg)) + 1)
-    costs = np.array([problem.objective_value(param.tilts([np.radians(a)])) for a in angles])
-    conds = np.array([problem.condition_number(param.tilts([np.radians(a)])) for a in angles])
+    angles = np.linspace(lo, hi, _sweep_size(param, step_deg))
+    costs, conds = np.empty(angles.size), np.empty(angles.size)
+    for i, a in enumerate(angles):
+        tilts = param.tilts([np.radians(a)])
+        costs[i], conds[i] = problem.objective_value(tilts), problem.condition_number(tilts)
+        if progress is not None:
+            progress(1)
     return angles, costs, conds
 
 
@@ -704,10 +715,16 @@ class _Objective:
         return self.problem.objective_value(self.param.tilts(x))
 
 
-def _run_de(problem: DesignProblem, param: TiltParameterisation, bounds: optimize.Bounds, *, seed: int, x0, maxiter: int, popsize: int, map: MapLike | None = None):
+def _run_de(problem: DesignProblem, param: TiltParameterisation, bounds: optimize.Bounds, *, seed: int, x0, maxiter: int, popsize: int,
+            map: MapLike | None = None, progress: Callable[[int], None] | None = None):
     # Whole generations are evaluated at once ("deferred"), so a serial run and a run whose
     # populations go through a map-like callable give the same result for a seed.
     workers = 1 if map is None else map
+
+    def generation_done(xk: np.ndarray, convergence: float = 0.0) -> None:
+        if progress is not None:
+            progress(1)
+
     return optimize.differential_evolution(
         _Objective(problem, param),
         bounds,
@@ -720,11 +737,13 @@ def _run_de(problem: DesignProblem, param: TiltParameterisation, bounds: optimiz
         polish=True,
         updating="deferred",
         workers=workers,
+        callback=generation_done if progress is not None else None,
     )
 
 
 def _optimize(
-    problem: DesignProblem, param: TiltParameterisation, *, seed: int, x0: np.ndarray | None, maxiter: int, popsize: int, map: MapLike | None = None
+    problem: DesignProblem, param: TiltParameterisation, *, seed: int, x0: np.ndarray | None, maxiter: int, popsize: int,
+    map: MapLike | None = None, progress: Callable[[int], None] | None = None,
 ) -> np.ndarray:
     bounds = optimize.Bounds(param.lower_rad, param.upper_rad)
     with warnings.catch_warnings():
@@ -733,7 +752,7 @@ def _optimize(
         # An infeasible search is reported by design_study (DesignStudy.infeasible), not by scipy's warnings.
         warnings.filterwarnings("ignore", message="differential evolution didn't find a solution satisfying", category=UserWarning)
         warnings.filterwarnings("ignore", message="Singular Jacobian matrix", category=UserWarning)
-        res = _run_de(problem, param, bounds, seed=seed, x0=x0, maxiter=maxiter, popsize=popsize, map=map)
+        res = _run_de(problem, param, bounds, seed=seed, x0=x0, maxiter=maxiter, popsize=popsize, map=map, progress=progress)
     x = np.clip(res.x, param.lower_rad, param.upper_rad)  # DE's polish may step a hair outside
     if x0 is not None and problem.feasible(param.tilts(x0)):
         if not problem.feasible(param.tilts(x)) or problem.objective_value(param.tilts(x0)) < problem.objective_value(param.tilts(x)):
@@ -747,7 +766,12 @@ def _start(param: TiltParameterisation, tilts: np.ndarray) -> np.ndarray:
 
 
 def optimize_single(
-    problem: DesignProblem, *, seed: int = 0, param: TiltParameterisation | None = None, map: MapLike | None = None
+    problem: DesignProblem,
+    *,
+    seed: int = 0,
+    param: TiltParameterisation | None = None,
+    map: MapLike | None = None,
+    progress: Callable[[int], None] | None = None,
 ) -> np.ndarray:
     """Seeded global optimum of the single-variable parameterisation (DE plus a local polish); the tilts [rad].
 
@@ -767,6 +791,8 @@ def optimize_single(
         the start is feasible.
     map : callable, optional
         Map-like callable for the populations (see above).
+    progress : callable, optional
+        Called with 1 after each generation of the differential evolution.
 
     Returns
     -------
@@ -775,7 +801,7 @@ def optimize_single(
     """
     param = single_variable(problem.plant) if param is None else param
     x0 = _start(param, problem.plant.tilts_rad) if param.n_vars == 1 else None
-    x = _optimize(problem, param, seed=seed, x0=x0, maxiter=200, popsize=20, map=map)
+    x = _optimize(problem, param, seed=seed, x0=x0, maxiter=SINGLE_MAXITER, popsize=20, map=map, progress=progress)
     return param.tilts(x)
 
 
@@ -785,8 +811,9 @@ def optimize_multi(
     seed: int = 0,
     start_tilts: np.ndarray | Sequence[np.ndarray] | None = None,
     param: TiltParameterisation | None = None,
-    maxiter: int = 150,
+    maxiter: int = MULTI_MAXITER,
     map: MapLike | None = None,
+    progress: Callable[[int], None] | None = None,
 ) -> np.ndarray:
     """Seeded global optimum of the multi-variable parameterisation.
 
@@ -810,6 +837,8 @@ def optimize_multi(
         Maximum number of differential-evolution generations.
     map : callable, optional
         Map-like callable for the populations.
+    progress : callable, optional
+        Called with 1 after each generation of the differential evolution.
 
     Returns
     -------
@@ -823,7 +852,7 @@ def optimize_multi(
         candidates = [_start(param, t) for t in starts]
         feasible = [c for c in candidates if problem.feasible(param.tilts(c))] or candidates
         x0 = min(feasible, key=lambda c: problem.objective_value(param.tilts(c)))
-    x = _optimize(problem, param, seed=seed, x0=x0, maxiter=maxiter, popsize=12, map=map)
+    x = _optimize(problem, param, seed=seed, x0=x0, maxiter=maxiter, popsize=12, map=map, progress=progress)
     return param.tilts(x)
 
 
@@ -1021,7 +1050,7 @@ def design_study(
     mode: str = "both",
     seed: int = 0,
     map: MapLike | None = None,
-    progress: Callable[[str], None] | None = None,
+    stages: StageFactory | None = None,
 ) -> DesignStudy:
     """Run the configuration study: sweep the single angle, then the single- and/or multi-variable optima.
 
@@ -1038,8 +1067,11 @@ def design_study(
         Seed of every differential-evolution run.
     map : callable, optional
         Map-like callable (``map(func, iterable)``) for the DE populations.
-    progress : callable, optional
-        Called with a one-line description as each stage starts.
+    stages : callable, optional
+        ``stages(description, total, unit)`` opens the progress of one stage
+        (a context manager whose ``update(n)`` counts n units done; e.g.
+        :class:`alloc.runtime.progress.Stage`): the sweep counts designs,
+        each differential evolution its generations, the figures their designs.
 
     Returns
     -------
@@ -1061,9 +1093,10 @@ def design_study(
         problem.objective_value(initial)
     seconds["one_cost_evaluation"] = (clock() - t0) / 50
     designs = {"initial": initial}
-    _stage(progress, "sweep of the single angle")
     t0 = clock()
-    angles, costs, conds = sweep(problem, single_variable(plant))
+    single_param = single_variable(plant)
+    with _open(stages, "tilt sweep", _sweep_size(single_param, SWEEP_STEP_DEG), "design") as st:
+        angles, costs, conds = sweep(problem, single_param, SWEEP_STEP_DEG, progress=st.update)
     seconds["sweep"] = clock() - t0
     symmetric, names = None, ()
     infeasible: dict[str, str] = {}
@@ -1078,27 +1111,51 @@ def design_study(
             infeasible[name] = _infeasibility(problem, tilts)
 
     if mode in ("single", "both"):
-        _stage(progress, "single-variable optimum (differential evolution)")
         t0 = clock()
-        accept("single", optimize_single(problem, seed=seed, map=map))
+        with _open(stages, "single-variable optimum (differential evolution)", SINGLE_MAXITER, "generation") as st:
+            accept("single", optimize_single(problem, seed=seed, map=map, progress=st.update))
         seconds["single"] = clock() - t0
     if mode in ("multi", "both"):
-        _stage(progress, "mirror-symmetric optimum (seeds the multi-variable search)")
         t0 = clock()
         mirror = mirror_symmetric(plant)
         starts = [initial] + ([found["single"]] if "single" in found else [])
-        symmetric = optimize_multi(problem, seed=seed, param=mirror, start_tilts=starts, map=map)
+        with _open(stages, "mirror-symmetric optimum (differential evolution)", MULTI_MAXITER, "generation") as st:
+            symmetric = optimize_multi(problem, seed=seed, param=mirror, start_tilts=starts, map=map, progress=st.update)
         names = tuple(mirror.names)
         seconds["mirror_symmetric"] = clock() - t0
-        _stage(progress, "multi-variable optimum (differential evolution)")
         t0 = clock()
-        accept("multi", optimize_multi(problem, seed=seed, start_tilts=[symmetric] + starts[1:], map=map))
+        with _open(stages, "multi-variable optimum (differential evolution)", MULTI_MAXITER, "generation") as st:
+            accept("multi", optimize_multi(problem, seed=seed, start_tilts=[symmetric] + starts[1:], map=map, progress=st.update))
         seconds["multi"] = clock() - t0
-    _stage(progress, "figures of each design (exact scales, one-rotor-inoperative J)")
-    points = {name: problem.point(t) for name, t in designs.items()}
+    points = {}
+    with _open(stages, "figures of each design", len(designs), "design") as st:
+        for name, t in designs.items():
+            points[name] = problem.point(t)
+            st.update(1)
     return DesignStudy(problem, mode, int(seed), designs, points, angles, costs, conds, symmetric, names, seconds, infeasible)
 
 
-def _stage(progress: Callable[[str], None] | None, text: str) -> None:
-    if progress is not None:
-        progress(text)
+#: ``stages(description, total, unit)``: opens the progress of one stage (a context manager with ``update(n)``).
+StageFactory = Callable[[str, int, str], AbstractContextManager]
+
+
+class _NoStage:
+    """The progress of a stage nobody watches."""
+
+    def __enter__(self) -> _NoStage:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        return None
+
+    def update(self, n: int = 1) -> None:
+        return None
+
+
+def _open(stages: StageFactory | None, description: str, total: int, unit: str) -> AbstractContextManager:
+    return _NoStage() if stages is None else stages(description, total, unit)
+
+
+def _sweep_size(param: TiltParameterisation, step_deg: float) -> int:
+    lo, hi = np.degrees(param.lower_rad[0]), np.degrees(param.upper_rad[0])
+    return int(round((hi - lo) / step_deg)) + 1

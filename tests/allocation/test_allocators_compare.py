@@ -108,7 +108,7 @@ def test_command_no_figures_and_bad_input(tmp_path, monkeypatch):
     monkeypatch.setattr("alloc.plots.plot_compare", boom)
     with pytest.raises(InputError, match="figure failed"):
         command.run(parse(["compare", "--set", str(SETS / "admire.json"), "--methods", "direct", "--demands", "50", "--directions", "20", "--out", str(fresh)]))
-    assert list(fresh.iterdir()) == []
+    assert not fresh.exists()  # a failed run leaves no folder it made
     with pytest.raises(InputError, match="unknown allocator 'lsq'; expected an AllocatorSpec or one of: pinv-clip"):
         command.run(parse(["compare", "--set", str(SETS / "admire.json"), "--out", str(out), "--methods", "lsq"]))
     with pytest.raises(SystemExit):

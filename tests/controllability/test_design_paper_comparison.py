@@ -238,3 +238,22 @@ def test_readme_design_table_is_what_the_code_computes(problem):
                     f"{pt.condition_number_scaled:.2f}", f"{pt.condition_number_force_moment:.2f}", f"{pt.required_scale:.3f}",
                     f"{pt.min_margin:.3f}", f"{pt.mean_margin:.3f}", f"{pt.unique['cost']:.2f}"]
         assert _readme_row(label)[2:] == expected, label
+
+
+def test_optimize_reports_each_stage_and_removes_stale_figures(tmp_path, capsys):
+    """Off a terminal each stage prints a start and a done line with its own unit; --quiet prints nothing; stale PNGs go."""
+    out = tmp_path / "o"
+    out.mkdir()
+    (out / "optimize_cdf.png").write_bytes(b"old")
+    args = ["optimize", "--mode", "single", "--no-figures", "--out", str(out), "--n-beta", "6", "6", "12"]
+    assert main(args) == 0
+    captured = capsys.readouterr()
+    err = captured.err.splitlines()
+    assert "alloc: tilt sweep: 601 designs, started" in err
+    assert "alloc: tilt sweep: done, 601 designs in" in captured.err
+    assert any(line.startswith("alloc: single-variable optimum (differential evolution): done, ") and " generations in " in line
+               for line in err)
+    assert "removed" in captured.out and not (out / "optimize_cdf.png").exists()
+    assert main(args + ["--quiet"]) == 0
+    quiet = capsys.readouterr()
+    assert quiet.err == "" and quiet.out == ""

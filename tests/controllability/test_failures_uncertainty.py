@@ -102,19 +102,9 @@ def test_cg_offset_moves_moments_exactly():
     assert_allclose(MovedCentreAero(BuildUpModel(EVTOL), off, EVTOL.aero).coefficients(alpha, beta), BuildUpModel(moved).coefficients(alpha, beta), atol=1e-14)
 
 
-def test_sample_free_plant_with_positive_margins_has_probability_one():
-    quiet = replace(EVTOL, uncertainty={})
-    res = analyse_uncertainty(quiet, FAST, n_samples=4, seed=0)
-    assert np.all(res.margins == res.margins[0])  # every sample is the nominal plant
-    assert np.all(res.margins[0] > 0)
-    assert np.all(res.probability == 1.0) and np.all(res.probability_error == 0.0)
-    summary = res.to_dict()
-    assert summary["grid_controllable"]["mean"] == 1.0  # eq. 31 holds on the grid in every sample ...
-    # ... but the exact verdict is the nominal plant's, in every sample: not controllable, at the same scale
-    nominal = analyse(quiet, FAST)
-    assert summary["controllable"]["mean"] == 0.0 and summary["controllable"]["mc_standard_error"] == 0.0
-    assert np.all(res.required_scales == nominal.exact.required_scale)
-    assert np.all(res.disturbance_scales == nominal.exact.disturbance_scale)
+def test_sample_free_plant_is_refused():
+    with pytest.raises(InputError, match=r"^plant 'evtol8' has no \[uncertainty\] table: nothing to sample"):
+        analyse_uncertainty(replace(EVTOL, uncertainty={}), FAST, n_samples=4, seed=0)
 
 
 def test_uncertainty_metrics_and_convergence():
