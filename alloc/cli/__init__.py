@@ -8,6 +8,8 @@ its handler) and ``run(args) -> int``.  Bad input prints one line,
 from __future__ import annotations
 
 import importlib
+import signal
+import threading
 import sys
 from collections.abc import Sequence
 
@@ -52,10 +54,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     int
         The command's status: 0 ok, 1 a disagreement or an untrimmed point
         found, 2 bad input or an unreadable/unwritable file (one line
-        ``alloc: error: ...`` on stderr), 130 interrupted.
+        ``alloc: error: ...`` on stderr), 130 interrupted (Ctrl-C or SIGTERM; nothing is written).
     """
     args = build_parser().parse_args(argv)
     run = importlib.import_module(f"{__name__}.{args.command}").run
+    previous = _terminate_as_interrupt()
     try:
         return run(args)
     except AllocError as exc:
@@ -67,6 +70,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("alloc: interrupted; nothing was written", file=sys.stderr)
         return 130
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _raise_interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
+
+
+def _terminate_as_interrupt() -> object:
+    """Handle SIGTERM like Ctrl-C (staged files removed, exit 130); returns the previous handler (None off the main thread)."""
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    return signal.signal(signal.SIGTERM, _raise_interrupt)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -160,6 +160,77 @@ def load_rows(path: str | os.PathLike[str], *, what: str, key: str) -> np.ndarra
     return arr
 
 
+#: Marks the temporary and backup files of a writer, followed by the writing process's id.
+STAGING_TAG = "alloc-staging-"
+
+
+def _backup(final: Path) -> Path:
+    """A hard link (or, where links are not possible, a copy) of ``final`` under a staging name beside it."""
+    import shutil
+
+    fd, name = tempfile.mkstemp(prefix=f".{final.name}.{STAGING_TAG}{os.getpid()}-", suffix=".bak", dir=final.parent)
+    os.close(fd)
+    backup = Path(name)
+    backup.unlink()
+    try:
+        os.link(final, backup)
+    except OSError:
+        shutil.copy2(final, backup)
+    return backup
+
+
+def _drop(paths: object) -> None:
+    for p in list(paths):
+        Path(p).unlink(missing_ok=True)
+
+
+def _process_alive(pid: int) -> bool:
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True  # another user's process: leave its files alone
+    return True
+
+
+def remove_stale_staging(folder: str | os.PathLike[str]) -> list[Path]:
+    """Remove the temporary and backup files that killed runs left in ``folder``; return them.
+
+    A writer's files are named ``.<name>.alloc-staging-<pid>-<random>.tmp``
+    (``.bak`` for a backup); a file whose process no longer exists belongs
+    to a run that was killed (SIGKILL, a power cut) before it could clean up.
+
+    Parameters
+    ----------
+    folder : path-like
+        An output folder (missing: nothing to do).
+
+    Returns
+    -------
+    list of pathlib.Path
+        The files removed.
+    """
+    import re
+
+    folder = Path(folder)
+    if not folder.is_dir():
+        return []
+    pattern = re.compile(r"^\..*\." + re.escape(STAGING_TAG) + r"(\d+)-[^.]*\.(tmp|bak)$")
+    removed = []
+    for entry in folder.iterdir():
+        match = pattern.match(entry.name)
+        if match and entry.is_file() and not _process_alive(int(match.group(1))):
+            try:
+                entry.unlink()
+            except OSError:
+                continue
+            removed.append(entry)
+    return removed
+
+
 class AtomicWriter:
     """Stage output files, then move them into place together; a failed run leaves nothing behind.
 
@@ -204,13 +275,15 @@ class AtomicWriter:
         self.removed: list[Path] = []
         self._make_folder()
         try:
-            fd, probe = tempfile.mkstemp(prefix=".alloc-probe.", suffix=".tmp", dir=self.folder)
+            fd, probe = tempfile.mkstemp(prefix=f".alloc-probe.{STAGING_TAG}{os.getpid()}-", suffix=".tmp", dir=self.folder)
             os.close(fd)
             os.unlink(probe)
         except OSError as exc:
             self._remove_created()
             raise DataFileError(self._prefix() + f"output folder {str(self.folder)!r} is not writable: {exc.strerror or exc}") from None
         self._remove_created()
+        #: Temporary files of earlier runs that were killed (their process is gone), removed here.
+        self.cleaned: list[Path] = remove_stale_staging(self.folder)
 
     def _prefix(self) -> str:
         return "" if self._target is None else f"output file {self._target!r}: "
@@ -264,7 +337,7 @@ class AtomicWriter:
             self._make_folder()
         final = self.folder / name
         try:
-            fd, tmp = tempfile.mkstemp(prefix=f".{name}.", suffix=".tmp", dir=self.folder)
+            fd, tmp = tempfile.mkstemp(prefix=f".{name}.{STAGING_TAG}{os.getpid()}-", suffix=".tmp", dir=self.folder)
         except OSError as exc:
             raise DataFileError(self._message(final, exc)) from None
         os.close(fd)
@@ -307,14 +380,36 @@ class AtomicWriter:
         self._discard.extend(names)
 
     def commit(self) -> list[Path]:
-        """Move every staged file into place, remove the discarded ones; return the paths written."""
-        done = []
+        """Move every staged file into place as one set, remove the discarded ones; return the paths written.
+
+        All or nothing: every file being replaced is first hard-linked (or
+        copied) to a backup beside it; if any rename then fails, the files
+        already moved are put back from their backups (or removed where there
+        was none) and the error names the file, so the folder holds the
+        previous set, complete.  The backups go once every file is in place.
+        """
+        backups: dict[Path, Path] = {}
+        try:
+            for _, final in self._staged:
+                if final.is_file() and final not in backups:
+                    backups[final] = _backup(final)
+        except OSError as exc:
+            _drop(backups.values())
+            raise DataFileError(self._message(final, exc)) from None
+        done: list[Path] = []
         for tmp, final in self._staged:
             try:
                 os.replace(tmp, final)
             except OSError as exc:
+                for placed in reversed(done):  # roll back: the previous set, complete
+                    if placed in backups:
+                        os.replace(backups.pop(placed), placed)
+                    else:
+                        placed.unlink(missing_ok=True)
+                _drop(backups.values())
                 raise DataFileError(self._message(final, exc)) from None
             done.append(final)
+        _drop(backups.values())
         staged = {final.name for _, final in self._staged}
         self._staged = []
         for name in dict.fromkeys(self._discard):
