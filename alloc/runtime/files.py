@@ -104,6 +104,44 @@ def load_set(path: str | os.PathLike[str]) -> AttainableMomentSet:
         raise type(exc)(f"set file {str(path)!r}: {exc}") from None
 
 
+#: A CSV header cell: a name (a letter or underscore first), never a number that failed to parse.
+_HEADER_CELL = r"[A-Za-z_][A-Za-z0-9_ .\-\[\]/()°²^*]*"
+
+
+def _read_csv_rows(path: Path, what: str) -> list[list[float]]:
+    """The numbers of a CSV file, row by row; a first line of names is a header; anything else that is not a number is an error.
+
+    A UTF-8 byte-order mark is skipped.  The header is recognised only when
+    every cell of the first line is a name (``n_z``, ``p_dot [rad/s^2]``);
+    a first line with a number in it is data, so a typo in it (``1,0,x``) is
+    reported, not dropped.
+    """
+    import re
+
+    try:
+        text = path.read_text(encoding="utf-8-sig")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise DataFileError(f"{what} file {str(path)!r} cannot be read: {exc.__class__.__name__}") from None
+    reader = csv.reader(io.StringIO(text))
+    numbered = [(reader.line_num, row) for row in reader if row and any(cell.strip() for cell in row)]
+    header = re.compile(_HEADER_CELL)
+    if numbered and all(header.fullmatch(cell.strip()) for cell in numbered[0][1]):
+        numbered = numbered[1:]
+    rows = []
+    for line, row in numbered:
+        values = []
+        for col, cell in enumerate(row, start=1):
+            try:
+                value = float(cell)
+            except ValueError:
+                raise DataFileError(
+                    f"{what} file {str(path)!r}: line {line}, column {col} is {cell.strip()!r}, not a number"
+                ) from None
+            values.append(value)
+        rows.append(values)
+    return rows
+
+
 def load_rows(path: str | os.PathLike[str], *, what: str, key: str) -> np.ndarray:
     """Load a 2-D array of numbers (one row per direction or demand) from .json, .csv or .npy.
 
@@ -131,17 +169,7 @@ def load_rows(path: str | os.PathLike[str], *, what: str, key: str) -> np.ndarra
             data = data[key]
         rows = data
     elif suffix == ".csv":
-        try:
-            text = path.read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as exc:
-            raise DataFileError(f"{what} file {str(path)!r} cannot be read: {exc.__class__.__name__}") from None
-        lines = [row for row in csv.reader(io.StringIO(text)) if row and any(cell.strip() for cell in row)]
-        if lines:
-            try:
-                [float(cell) for cell in lines[0]]
-            except ValueError:
-                lines = lines[1:]  # a header line
-        rows = lines
+        rows = _read_csv_rows(path, what)
     elif suffix == ".npy":
         try:
             rows = np.load(path, allow_pickle=False)
