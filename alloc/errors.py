@@ -11,6 +11,7 @@ from __future__ import annotations
 __all__ = [
     "DependencyUnavailableError",
     "ExecutorClosedError",
+    "WorkerLostError",
     "AllocError",
     "InputError",
     "ShapeError",
@@ -60,6 +61,10 @@ class DependencyUnavailableError(AllocError, ImportError):
 
 class ExecutorClosedError(AllocError, RuntimeError):
     """``map`` was called on an executor after it was closed."""
+
+
+class WorkerLostError(AllocError, RuntimeError):
+    """A worker process of a parallel map died (killed, out of memory) or the cluster lost it; the map's results are gone."""
 
 
 class SolverUnavailableError(DependencyUnavailableError):

@@ -64,12 +64,18 @@ import multiprocessing
 import operator
 import os
 import pickle
+import time
 from collections.abc import Callable, Sequence
 from concurrent.futures.process import BrokenProcessPool
 from types import TracebackType
 from typing import Any, Protocol, Self, TypeVar, runtime_checkable
 
-from ..errors import DependencyUnavailableError, ExecutorClosedError, InputError
+from ..errors import (
+    DependencyUnavailableError,
+    ExecutorClosedError,
+    InputError,
+    WorkerLostError,
+)
 
 __all__ = [
     "EXECUTOR_KINDS",
@@ -205,8 +211,17 @@ def _default_workers() -> int:
     return os.cpu_count() or 1
 
 
+#: Local workers per core at most: more processes than this only compete for the cores and for memory.
+MAX_WORKERS_PER_CORE = 4
+
+
+def max_workers() -> int:
+    """The most local workers alloc starts: :data:`MAX_WORKERS_PER_CORE` per core of this machine."""
+    return MAX_WORKERS_PER_CORE * _default_workers()
+
+
 def _check_workers(workers: int | None) -> int | None:
-    """``workers`` as an int ``>= 1`` (or None, the default: one per core), else :class:`InputError`."""
+    """``workers`` as an int from 1 to :func:`max_workers` (or None, the default: one per core), else :class:`InputError`."""
     if workers is None:
         return None
     expected = "workers must be an integer >= 1 (or None for one per core)"
@@ -218,7 +233,36 @@ def _check_workers(workers: int | None) -> int | None:
         raise InputError(f"{expected}; got {type(workers).__name__} {workers!r}") from None
     if value < 1:
         raise InputError(f"{expected}; got {value}")
+    if value > max_workers():
+        raise InputError(
+            f"workers must be at most {max_workers()} ({MAX_WORKERS_PER_CORE} per core, {_default_workers()} cores here); got {value}: "
+            "more processes only compete for the cores and the memory"
+        )
     return value
+
+
+#: How often a pool worker checks that the process that started it is still alive [s].
+PARENT_CHECK_SECONDS = 1.0
+
+
+def _exit_with_parent(parent: int) -> None:
+    """Pool-worker initializer: a daemon thread ends this worker when its parent dies (even by SIGKILL)."""
+    import threading
+
+    def watch() -> None:
+        while True:
+            time.sleep(PARENT_CHECK_SECONDS)
+            if os.getppid() != parent:
+                os._exit(1)
+
+    threading.Thread(target=watch, name="alloc-parent-watch", daemon=True).start()
+
+
+def _lost_worker(kind: str, exc: BaseException) -> WorkerLostError:
+    return WorkerLostError(
+        f"a worker of the {kind} executor was lost ({type(exc).__name__}: {exc or 'no detail'}); "
+        "nothing of this map was kept: run again (with fewer --workers if memory ran short)"
+    )
 
 
 def _check_map_args(fn: object, progress: object) -> None:
@@ -360,7 +404,8 @@ class ProcessExecutor(_ExecutorBase):
                     # Spawned workers read these when they load numpy: one BLAS thread each,
                     # so `workers` processes do not fight over the cores.
                     os.environ.update({name: "1" for name in _BLAS_THREAD_VARS})
-                pool = cf.ProcessPoolExecutor(max_workers=self._workers, mp_context=multiprocessing.get_context("spawn"))
+                pool = cf.ProcessPoolExecutor(max_workers=self._workers, mp_context=multiprocessing.get_context("spawn"),
+                                              initializer=_exit_with_parent, initargs=(os.getpid(),))
                 if self._single_threaded_blas:
                     list(pool.map(int, range(self._workers)))  # start every worker while the variables are set
             finally:
@@ -405,6 +450,8 @@ class ProcessExecutor(_ExecutorBase):
         ------
         InputError
             ``fn`` cannot be pickled.
+        WorkerLostError
+            A worker process died (the pool is replaced for the next map).
         Exception
             Whatever ``fn`` raised in a worker, as the same type.
         """
@@ -438,6 +485,7 @@ class ProcessExecutor(_ExecutorBase):
             if isinstance(exc, BrokenProcessPool):
                 # A worker died (e.g. killed); start a fresh pool on the next map.
                 self._discard_pool(wait=False)
+                raise _lost_worker("process", exc) from None
             raise
         return [value for chunk in chunks for value in chunk]
 
@@ -465,6 +513,18 @@ def _import_distributed() -> tuple[Any, Any, Any]:
     except ImportError as exc:
         raise DependencyUnavailableError(_DASK_MISSING) from exc
     return dask, distributed, cloudpickle
+
+
+#: How long a Dask client waits for a scheduler before giving up [s].
+SCHEDULER_TIMEOUT_S = 10.0
+
+
+def _is_lost_dask_work(exc: BaseException) -> bool:
+    """A Dask failure that means lost work (a killed worker, a forgotten or cancelled future), not an error of ``fn``."""
+    import concurrent.futures
+
+    names = {"KilledWorker", "FutureCancelledError", "CancelledError", "CommClosedError"}
+    return isinstance(exc, concurrent.futures.CancelledError) or type(exc).__name__ in names
 
 
 class DaskExecutor(_ExecutorBase):
@@ -536,11 +596,12 @@ class DaskExecutor(_ExecutorBase):
         else:
             self._workers = workers
             try:
-                self._client = distributed.Client(scheduler, set_as_default=False)
-            except OSError as exc:  # includes TimeoutError
+                self._client = distributed.Client(scheduler, set_as_default=False, timeout=SCHEDULER_TIMEOUT_S)
+            except (OSError, ValueError, TypeError) as exc:  # OSError includes TimeoutError; ValueError: a malformed address
                 raise InputError(
-                    f"scheduler: cannot connect to the dask scheduler at {scheduler!r}: {exc}"
-                ) from exc
+                    f"scheduler: cannot connect to the dask scheduler at {scheduler!r} within {SCHEDULER_TIMEOUT_S:g} s: "
+                    f"{type(exc).__name__}: {exc}"
+                ) from None
         self._address: str = self._client.scheduler.address
 
     @property
@@ -587,6 +648,8 @@ class DaskExecutor(_ExecutorBase):
 
         Raises
         ------
+        WorkerLostError
+            The cluster lost a worker or the chunk's data (a killed worker; scattered inputs cannot be recomputed).
         Exception
             Whatever ``fn`` raised on a worker, as the same type.
         """
@@ -614,8 +677,10 @@ class DaskExecutor(_ExecutorBase):
                         fut.result()  # raises the worker's exception (or CancelledError)
                     progress(sizes[fut.key])
             results = client.gather(futures)
-        except BaseException:
+        except BaseException as exc:
             client.cancel(futures + data)
+            if _is_lost_dask_work(exc):
+                raise _lost_worker("dask", exc) from None
             raise
         finally:
             del futures, data  # release the cluster's copies

@@ -13,12 +13,11 @@ import operator
 import os
 import subprocess
 import sys
-from concurrent.futures.process import BrokenProcessPool
 
 import numpy as np
 import pytest
 
-from alloc.errors import AllocError, DependencyUnavailableError, InputError, SolverUnavailableError
+from alloc.errors import AllocError, DependencyUnavailableError, InputError, SolverUnavailableError, WorkerLostError
 from alloc.runtime.executor import (
     EXECUTOR_KINDS,
     Executor,
@@ -291,7 +290,7 @@ def test_process_context_manager_shuts_pool_down():
 
 def test_process_recovers_from_a_dead_worker():
     with make_executor("process", workers=2) as ex:
-        with pytest.raises(BrokenProcessPool):
+        with pytest.raises(WorkerLostError):  # one clear error, not the pool's BrokenProcessPool
             ex.map(os._exit, [3, 3])
         assert ex.map(math.sqrt, [4.0, 9.0]) == [2.0, 3.0]
 
