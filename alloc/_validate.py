@@ -33,7 +33,7 @@ def _as_float_array(value: object, name: str, *, copy: bool = True) -> np.ndarra
             raise ShapeError(f"{name} must hold real numbers; got complex values; expected float64")
     try:
         arr = np.array(value, dtype=float) if copy else np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:
         raise ShapeError(
             f"{name} must be an array of numbers; got {type(value).__name__} that numpy cannot read as float ({exc})"
         ) from None

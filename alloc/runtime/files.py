@@ -37,9 +37,24 @@ def _read_json(path: Path, what: str) -> object:
     except (IsADirectoryError, PermissionError, UnicodeDecodeError) as exc:
         raise DataFileError(f"{what} file {str(path)!r} cannot be read: {exc.__class__.__name__}") from None
     try:
-        return json.loads(text)
+        return json.loads(text, parse_int=_json_int)
     except json.JSONDecodeError as exc:
         raise DataFileError(f"{what} file {str(path)!r} is not valid JSON: {exc.msg} at line {exc.lineno}") from None
+    except RecursionError:
+        raise DataFileError(f"{what} file {str(path)!r} is nested too deeply to be a table of numbers") from None
+    except _HugeIntegerError as exc:
+        raise DataFileError(f"{what} file {str(path)!r} holds the integer {exc.args[0]}, beyond float64's range (about 1.8e308)") from None
+
+
+class _HugeIntegerError(ValueError):
+    pass
+
+
+def _json_int(text: str) -> int:
+    """An integer of a JSON file, refused when no float64 can hold it (so that the message names the file)."""
+    if len(text.lstrip("-")) > 308:
+        raise _HugeIntegerError(text[:12] + f"... ({len(text.lstrip('-'))} digits)")
+    return int(text)
 
 
 def read_toml(path: Path, what: str) -> dict:

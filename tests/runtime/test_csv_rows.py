@@ -38,3 +38,20 @@ def test_a_byte_order_mark_does_not_cost_a_row(tmp_path):
 def test_any_unparsable_cell_is_an_error_naming_line_and_column(tmp_path, text, where):
     with pytest.raises(DataFileError, match=rf"demands file '.*d.csv': {where}, not a number"):
         load_rows(_csv(tmp_path, text), what="demands", key="demands")
+
+
+def test_set_files_with_a_huge_integer_or_deep_nesting_get_one_line(tmp_path):
+    from alloc.runtime.files import load_set
+
+    huge = tmp_path / "huge.json"
+    huge.write_text('{"B": [[' + "9" * 400 + ', 0], [0, 1]], "u_min": [0, 0], "u_max": [1, 1]}')
+    with pytest.raises(DataFileError, match=r"holds the integer 999999999999\.\.\. \(400 digits\), beyond float64's range"):
+        load_set(huge)
+    deep = tmp_path / "deep.json"
+    deep.write_text('{"B": ' + "[" * 100_000 + "]" * 100_000 + "}")
+    with pytest.raises(DataFileError, match=r"is nested too deeply to be a table of numbers"):
+        load_set(deep)
+    big = tmp_path / "big.json"
+    big.write_text('{"B": [[1e400, 0], [0, 1]], "u_min": [0, 0], "u_max": [1, 1]}')  # json reads 1e400 as inf
+    with pytest.raises(Exception, match=r"must be finite"):
+        load_set(big)
