@@ -68,9 +68,13 @@ def run(args: argparse.Namespace) -> int:
     """
     from ..aircraft import load_plant
     from ..controllability import rms
+    from ..errors import InputError
     from ..controllability.paper import PAPER_TABLE_ATTITUDE, PAPER_TABLE_DIRECTIONS
     from ..runtime.files import AtomicWriter
 
+    if args.study is None and args.scheduler is not None:
+        raise InputError("--scheduler applies to --study (its rows run on the executor); without --study alloc rms runs one "
+                         "analysis here: drop --scheduler, or add --study directions|attitude")
     plant = load_plant(args.plant)
     req = requirements_from_args(args)
     writer = AtomicWriter(args.out)

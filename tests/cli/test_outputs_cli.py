@@ -236,3 +236,12 @@ def test_scale_json_states_what_lambda_is(tmp_path):
     assert data["convention"].startswith("scale: the largest λ >= 0 with origin + λ d in the set")
     assert_allclose(data["scale"], boundary_scale(ROTOR8, d), rtol=1e-15)
     assert data["status"] == ["optimal", "optimal"] and data["set"] == "rotor8"
+
+
+def test_rms_refuses_a_scheduler_without_a_study(tmp_path, capsys):
+    from alloc.cli import main
+
+    assert main(["rms", "--scheduler", "tcp://127.0.0.1:1", "--out", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("alloc: error: --scheduler applies to --study") and err.count("\n") == 1
+    assert not (tmp_path / "r").exists()
