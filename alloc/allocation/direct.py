@@ -128,6 +128,10 @@ def _linear_program(
     return scale, u_b, u_o, status.astype(str)
 
 
+#: Demands handled at once by :func:`direct_allocation` (more are split into blocks of this many).
+ALLOCATION_CHUNK = 65_536
+
+
 def direct_allocation(ams: AttainableMomentSet, demands: object, *, method: str = "geometric") -> AllocationResult:
     """Direct allocation of each demand, relative to ``ams.origin``.
 
@@ -155,14 +159,22 @@ def direct_allocation(ams: AttainableMomentSet, demands: object, *, method: str 
         )
     d = as_points(demands, ams.k, "demands")
     n = d.shape[0]
-    zero = np.linalg.norm(d, axis=1) == 0.0
+    if n > ALLOCATION_CHUNK:  # bounded memory: the per-demand work arrays are (chunk x facets)
+        parts = [direct_allocation(ams, d[i:i + ALLOCATION_CHUNK], method=method) for i in range(0, n, ALLOCATION_CHUNK)]
+        return AllocationResult(*(np.concatenate([getattr(p, f) for p in parts]) for f in ("u", "scale", "achieved", "status", "residual")))
+    size = np.max(np.abs(d), axis=1)
+    zero = size == 0.0
     safe = np.where(zero[:, None], np.eye(ams.k)[0], d)  # any direction; the answer is overridden below
+    # Each ray is solved for its demand divided by a power of two near its size: exact, and no product can
+    # overflow however large the demand (λ scales back exactly).
+    power = np.exp2(np.floor(np.log2(np.where(zero, 1.0, size))))
+    unit = safe / power[:, None]
     if method == "geometric":
-        scale, u_b, u_o = _geometric(ams, safe)
+        scale, u_b, u_o = _geometric(ams, unit)
         status = np.full(n, "optimal")
     else:
-        scale, u_b, u_o, status = _linear_program(ams, safe, method)
-    scale = np.where(zero, np.inf, scale)
+        scale, u_b, u_o, status = _linear_program(ams, unit, method)
+    scale = np.where(zero, np.inf, scale / power)
     weight = 1.0 / np.maximum(scale, 1.0)
     u = u_o + (u_b - u_o) * weight[:, None]
     ok = status == "optimal"

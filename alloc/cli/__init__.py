@@ -67,6 +67,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except OSError as exc:
         print(f"alloc: error: {exc.strerror or exc}: {exc.filename or ''}".rstrip(": "), file=sys.stderr)
         return 2
+    except MemoryError:
+        print("alloc: error: the run needs more memory than this machine can give (MemoryError); nothing was written: "
+              "ask for fewer directions, samples, grid points or workers", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("alloc: interrupted; nothing was written", file=sys.stderr)
         return 130

@@ -245,3 +245,16 @@ def test_rms_refuses_a_scheduler_without_a_study(tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.startswith("alloc: error: --scheduler applies to --study") and err.count("\n") == 1
     assert not (tmp_path / "r").exists()
+
+
+def test_running_out_of_memory_is_one_line_and_status_2(tmp_path, capsys, monkeypatch):
+    from alloc.cli import main
+    from alloc.cli import verify as command
+
+    def exhausted(args):
+        raise MemoryError
+
+    monkeypatch.setattr(command, "run", exhausted)
+    assert main(["verify", "--out", str(tmp_path / "v")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("alloc: error: the run needs more memory") and err.count("\n") == 1
