@@ -316,3 +316,27 @@ def test_verify_table_and_report_say_when_triangles_was_left_out(tmp_path, capsy
     data = json.loads((out / "verify.json").read_text())
     assert data["left_out"]["triangles"] == "it is the paper's 3-D solver and the set has k = 4"
     assert "triangles" not in data["methods"]
+
+
+def test_verify_exits_1_when_a_method_disagrees(tmp_path, monkeypatch, capsys):
+    """CI's smoke run relies on it: a method off by 1e-6 (over its 1e-9 tolerance) makes ``alloc verify`` return 1."""
+    import dataclasses
+
+    from alloc.cli import main
+    from alloc.rays import methods
+
+    good = methods.METHODS["hrep"]
+    skewed = dataclasses.replace(good, scale=lambda ams, d: good.scale(ams, d) * (1 + 1e-6))
+    monkeypatch.setitem(methods.METHODS, "hrep", skewed)
+    out = tmp_path / "v"
+    status = main(["verify", "--directions", "200", "--single-calls", "20", "--methods", "hrep", "--no-figures", "--quiet",
+                   "--out", str(out)])
+    assert status == 1
+    import json
+
+    report = json.loads((out / "verify.json").read_text())
+    assert report["methods"]["hrep"]["n_over_tol"] == 200
+    assert abs(report["methods"]["hrep"]["max_rel_err"] - 1e-6) < 1e-9
+    monkeypatch.setitem(methods.METHODS, "hrep", good)
+    assert main(["verify", "--directions", "200", "--single-calls", "20", "--methods", "hrep", "--no-figures", "--quiet",
+                 "--out", str(out)]) == 0
