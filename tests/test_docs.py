@@ -200,3 +200,189 @@ def test_licence_citation_and_typing_marker():
     assert (ROOT / "alloc" / "py.typed").is_file()
     changelog = (ROOT / "CHANGELOG.md").read_text(encoding="utf-8")
     assert "## [Unreleased]" in changelog and f"## [{alloc.__version__}]" in changelog
+
+
+# ----------------------------------------------------------------------------- behaviours the docs state
+def _commands_text() -> str:
+    return (DOCS / "commands.md").read_text(encoding="utf-8")
+
+
+def _plain_block_after(text: str, marker: str) -> str:
+    """The first unlabelled ``` block that starts right after the first ``` block containing ``marker``."""
+    i = text.index(marker)
+    rest = text[text.index("```\n", i) + 4:]  # past the end of the block holding the marker
+    match = re.search(r"^```\n(.*?)^```", rest, re.MULTILINE | re.DOTALL)
+    assert match, f"no output block after {marker!r}"
+    return match.group(1)
+
+
+def _close(printed: object, shown: object, where: str = "") -> None:
+    """Equal JSON values: the same keys in the same order, strings and flags exact, numbers to 1e-12."""
+    if isinstance(shown, dict):
+        assert isinstance(printed, dict) and list(printed) == list(shown), f"{where}: keys {list(printed)} != {list(shown)}"
+        for key in shown:
+            _close(printed[key], shown[key], f"{where}.{key}")
+    elif isinstance(shown, list):
+        assert isinstance(printed, list) and len(printed) == len(shown), where
+        for i, (a, b) in enumerate(zip(printed, shown)):
+            _close(a, b, f"{where}[{i}]")
+    elif isinstance(shown, float):
+        assert printed == pytest.approx(shown, rel=1e-12, abs=1e-13), where
+    else:
+        assert printed == shown, f"{where}: {printed!r} != {shown!r}"
+
+
+def test_allocate_prints_the_documented_json(tmp_path, monkeypatch, capsys):
+    """``alloc allocate`` prints the JSON docs/commands.md shows: its fields, statuses optimal/scaled, absolute moments."""
+    import json
+
+    shown = json.loads(block_with(DOCS / "commands.md", "json", '"convention"'))
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "demands.json").write_text(DEMANDS_JSON)
+    assert main(["allocate", "--set", "rotor8", "--demands", "demands.json"]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    _close(printed, shown, "allocate")
+    assert printed["status"] == ["optimal", "scaled"] and printed["scale"][0] >= 1.0 > printed["scale"][1]
+    np.testing.assert_allclose(np.array(printed["demand"]) - printed["origin"], json.loads(DEMANDS_JSON)["demands"], atol=1e-15)
+    # the documented columns and fields of file-formats.md name every key written
+    row = next(line for line in (DOCS / "file-formats.md").read_text(encoding="utf-8").splitlines() if line.startswith("| `allocate` |"))
+    assert set(printed) <= set(re.findall(r"`(\w+)`", row)), sorted(set(printed) - set(re.findall(r"`(\w+)`", row)))
+
+
+def test_allocate_csv_outputs_are_the_documented_ones(tmp_path, monkeypatch):
+    """The two CSV outputs of docs/commands.md, including the zero demand's empty scale, are what the quoted commands write."""
+    text = _commands_text()
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "demands.json").write_text(DEMANDS_JSON)
+    zero = re.search(r"^echo '(.*)' > zero\.json$", text, re.MULTILINE).group(1)
+    (tmp_path / "zero.json").write_text(zero + "\n")
+    for command in ("alloc allocate --set rotor8 --demands demands.json --out alloc.csv",
+                    "alloc allocate --set rotor8 --demands zero.json --out zero.csv"):
+        assert command in [line for _, line in quoted_commands()]
+        assert main(shlex.split(command)[1:]) == 0
+        shown = _plain_block_after(text, command).splitlines()
+        written = (tmp_path / shlex.split(command)[-1]).read_text().splitlines()
+        assert written[0] == shown[0]
+        for got, want in zip(written[1:], shown[1:], strict=True):
+            got, want = got.split(","), want.split(",")
+            assert [c for c in got if not _is_number(c)] == [c for c in want if not _is_number(c)]
+            np.testing.assert_allclose([float(c) for c in got if _is_number(c)], [float(c) for c in want if _is_number(c)],
+                                       rtol=1e-12, atol=1e-13)
+    assert ",,1.0,0.0,0.0,optimal," in (tmp_path / "zero.csv").read_text()  # a zero demand: no λ (an empty cell), not "inf"
+
+
+def _is_number(cell: str) -> bool:
+    try:
+        float(cell)
+    except ValueError:
+        return False
+    return True
+
+
+def test_exit_status_table_lists_every_status():
+    text = _commands_text()
+    table = text[text.index("## Exit status"):text.index("```", text.index("## Exit status"))]
+    assert [int(s) for s in re.findall(r"^\| (\d+) \|", table, re.MULTILINE)] == [0, 1, 2, 130]
+    assert "alloc optimize" in table and "alloc verify" in table and "alloc trim" in table  # the three sources of status 1
+
+
+def test_optimize_without_a_feasible_design(tmp_path, monkeypatch, capsys):
+    """The documented quad4 run: exit 1, the table and stderr line shown, null with its reason, every JSON key documented."""
+    import json
+
+    text = _commands_text()
+    command = next(line for _, line in quoted_commands() if line.startswith("alloc optimize --plant quad4"))
+    monkeypatch.chdir(tmp_path)
+    assert main(shlex.split(command)[1:]) == 1
+    out, err = capsys.readouterr()
+    shown = _plain_block_after(text, command)
+    keep = lambda s: [line for line in s.splitlines() if not line.startswith("seconds: ")]  # timings vary
+    assert keep(out) == keep(shown)
+    reason_line = _plain_block_after(text, shown.splitlines()[-1]).strip()
+    assert err.strip().splitlines()[-1] == reason_line
+    data = json.loads((tmp_path / "optimize-quad4" / "optimize.json").read_text())
+    assert data["feasible"] is False and data["single"] is None and data["initial"]["feasible"] is False
+    assert reason_line == f"alloc optimize: single: {data['infeasible']['single']}"
+    assert data["requirements"]["scales"]["p_dot"] == pytest.approx(math.radians(1000.0), rel=1e-15)  # SI, as documented
+    row = next(line for line in (DOCS / "file-formats.md").read_text(encoding="utf-8").splitlines() if line.startswith("| `optimize.json` |"))
+    documented = set(re.findall(r"`(\w+)`", row))
+    written = set(data) | set(data["rms"]) | set(data["initial"]) | set(data["initial"]["unique"]) | set(data["seconds"])
+    assert written <= documented, sorted(written - documented)
+
+
+def test_progress_lines_are_the_documented_ones():
+    """The start and done lines docs/commands.md shows are the format of a stage off a terminal."""
+    import io
+
+    from alloc.runtime.progress import Stage
+
+    text = _commands_text()
+    start, done = re.findall(r"^(alloc: LP solves: .*)$", text, re.MULTILINE)[:2]
+    ticks = iter([0.0, 5.28])
+    buf = io.StringIO()
+    with Stage("LP solves", 2500, unit="LP", mode="lines", stream=buf, clock=lambda: next(ticks)) as st:
+        st.update(2500)
+    assert buf.getvalue().splitlines() == [start, done]
+    quiet = io.StringIO()
+    with Stage("LP solves", 2500, unit="LP", quiet=True, stream=quiet) as st:
+        st.update(2500)
+    assert quiet.getvalue() == ""  # --quiet: nothing
+
+
+def test_a_set_too_large_for_facets_is_as_documented(monkeypatch):
+    """conventions.md: the 8 x 40 set has no facets, 'auto' runs lp:highs, and the facets' error is the one quoted."""
+    from alloc.errors import SetTooLargeError
+
+    monkeypatch.delenv("ALLOC_FACET_MEMORY_LIMIT", raising=False)
+    text = (DOCS / "conventions.md").read_text(encoding="utf-8")
+    message = re.search(r"^SetTooLargeError: (.*)$", text, re.MULTILINE).group(1)
+    B = np.random.default_rng(0).standard_normal((8, 40))
+    ams = alloc.AttainableMomentSet(B, -np.ones(40), np.ones(40))
+    assert ams.facets_available is False and "not built (too many)" in repr(ams)
+    assert alloc.solve_rays(ams, alloc.uniform_directions(2, 8, seed=0)).method == "lp:highs"
+    with pytest.raises(SetTooLargeError) as exc:
+        _ = ams.normals
+    assert str(exc.value) == message
+    small = alloc.AttainableMomentSet(B[:3], -np.ones(40), np.ones(40))
+    assert small.facets_available and alloc.solve_rays(small, alloc.uniform_directions(2, 3, seed=0)).method == "hrep"
+
+
+def test_the_documented_inertia_error(tmp_path, monkeypatch, capsys):
+    """plant-format.md: the minimal example with xx = yy = 0.01 violates the triangle inequality, with the quoted message."""
+    page = DOCS / "plant-format.md"
+    message = re.search(r"^(alloc: error: plant file 'tri\.toml': .*triangle inequality.*)$", page.read_text(encoding="utf-8"),
+                        re.MULTILINE).group(1)
+    minimal = block_with(page, "toml", "plant-file example: minimal")
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "tri.toml").write_text(minimal.replace("xx = 0.02, yy = 0.02", "xx = 0.01, yy = 0.01"))
+    assert main(["ams", "--plant", "tri.toml"]) == 2
+    assert capsys.readouterr().err.strip() == message
+
+
+def _readme_command_rows() -> list[str]:
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    section = text[text.index("## Commands\n"):text.index("## Python API\n")]
+    return re.findall(r"^\| `(alloc [^`]*)` \|", section, re.MULTILINE)
+
+
+def _subparser(name: str):
+    import argparse
+
+    def sub(parser):
+        return next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction)).choices
+
+    words = name.split()
+    parser = sub(build_parser())[words[0]]
+    return sub(parser)[words[1]] if words[0] == "aero" else parser
+
+
+def test_readme_command_rows_name_real_options():
+    """Every command has a row in the README's Commands table, and every option a row names exists."""
+    rows = _readme_command_rows()
+    named = {" ".join(r.split()[1:3]) if r.split()[1] == "aero" else r.split()[1] for r in rows}
+    assert {"aero build" if c == "aero" else c for c in COMMANDS} <= named
+    for row in rows:
+        name = " ".join(row.split()[1:3]) if row.split()[1] == "aero" else row.split()[1]
+        known = set(_subparser(name)._option_string_actions)
+        for option in re.findall(r"--[a-z][\w-]*", row):
+            assert option in known, f"README row 'alloc {name}' names {option}, which alloc {name} does not take"
