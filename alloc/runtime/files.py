@@ -157,6 +157,18 @@ def _read_csv_rows(path: Path, what: str) -> list[list[float]]:
     return rows
 
 
+def _first_text(value: object) -> str | None:
+    """The first string (or bool) inside nested JSON lists, or None: numbers must be written as numbers."""
+    stack = [value]
+    while stack:
+        item = stack.pop()
+        if isinstance(item, (str, bytes, bool)):
+            return str(item)
+        if isinstance(item, (list, tuple)):
+            stack.extend(reversed(item))
+    return None
+
+
 def load_rows(path: str | os.PathLike[str], *, what: str, key: str) -> np.ndarray:
     """Load a 2-D array of numbers (one row per direction or demand) from .json, .csv or .npy.
 
@@ -192,10 +204,15 @@ def load_rows(path: str | os.PathLike[str], *, what: str, key: str) -> np.ndarra
             raise DataFileError(f"{what} file {str(path)!r} is not a readable .npy array: {exc}") from None
     else:
         raise DataFileError(f"{what} file {str(path)!r} has the ending {suffix or '(none)'!r}; expected .json, .csv or .npy")
+    text = _first_text(rows)
+    if text is not None:
+        raise DataFileError(f"{what} file {str(path)!r} holds the text {text!r} where a number belongs; expected numbers")
     try:
         arr = np.array(rows, dtype=float)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise DataFileError(f"{what} file {str(path)!r} must hold rows of numbers of equal length") from None
+    if np.iscomplexobj(arr):
+        raise DataFileError(f"{what} file {str(path)!r} holds complex numbers; expected real numbers")
     if arr.ndim == 1 and arr.size:
         arr = arr[None, :]
     if arr.ndim != 2 or arr.shape[0] == 0:

@@ -55,3 +55,15 @@ def test_set_files_with_a_huge_integer_or_deep_nesting_get_one_line(tmp_path):
     big.write_text('{"B": [[1e400, 0], [0, 1]], "u_min": [0, 0], "u_max": [1, 1]}')  # json reads 1e400 as inf
     with pytest.raises(Exception, match=r"must be finite"):
         load_set(big)
+
+
+def test_json_rows_must_be_numbers_not_text(tmp_path):
+    path = tmp_path / "d.json"
+    path.write_text('[["0.1", 0, 0]]')
+    with pytest.raises(DataFileError, match=r"demands file '.*d.json' holds the text '0.1' where a number belongs"):
+        load_rows(path, what="demands", key="demands")
+    path.write_text('{"demands": [[true, 0, 0]]}')
+    with pytest.raises(DataFileError, match=r"holds the text 'True' where a number belongs"):
+        load_rows(path, what="demands", key="demands")
+    path.write_text('{"demands": [[0.1, 0, 0]]}')
+    assert load_rows(path, what="demands", key="demands").tolist() == [[0.1, 0.0, 0.0]]
