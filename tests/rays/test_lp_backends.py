@@ -186,7 +186,7 @@ def test_check_in_backend(method: str, monkeypatch: pytest.MonkeyPatch) -> None:
 
     def corrupt(d):
         raw = run(d)
-        return type(raw)(raw.status, raw.message, raw.u + 1e-3, raw.lam)
+        return type(raw)(raw.status, raw.message, raw.z + 1e-3, raw.t, raw.dual)
 
     monkeypatch.setattr(solver, "_run", corrupt)
     sol = solver.solve(np.array([1.0, 0.0, 0.0]))
@@ -261,7 +261,7 @@ def test_highs_backends_pass_their_duals_to_the_check(method: str, monkeypatch: 
     def shrink(d):
         raw = run(d)
         assert raw.dual is not None and raw.dual.shape == (3,)
-        return type(raw)(raw.status, raw.message, raw.u * 0.5, raw.lam * 0.5, raw.dual)
+        return type(raw)(raw.status, raw.message, raw.z * 0.5, raw.t * 0.5, raw.dual)
 
     monkeypatch.setattr(solver, "_run", shrink)
     sol = solver.solve(np.array([1.0, 0.0, 0.0]))

@@ -24,7 +24,7 @@ from ...errors import UnknownMethodError
 from ..methods import METHODS, method_names
 from ._common import LPRaySolver, LPSolution, SetData
 
-__all__ = ["LPSolution", "LPRaySolver", "SetData", "LP_METHODS", "available_lp_methods", "make_lp_solver"]
+__all__ = ["LP_METHODS", "LPRaySolver", "LPSolution", "SetData", "available_lp_methods", "make_lp_solver"]
 
 #: Every LP method name alloc knows, fastest-first (read from the method table).
 LP_METHODS: tuple[str, ...] = method_names("lp")

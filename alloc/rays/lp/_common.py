@@ -1,12 +1,52 @@
-"""Shared pieces of the LP ray backends: the result type, the problem data and the post-solve check.
+"""Shared pieces of the LP ray backends: the scaled problem, the result type and the proof of each answer.
 
-Every backend solves the direct-allocation LP (eq. 5 of Zhang et al. 2021)::
+The ray LP (eq. 5 of Zhang et al. 2021) of a set ``{B u : u_min <= u <= u_max}``
+seen from ``origin`` along a direction ``d`` is::
 
     maximise lam  subject to  B u - lam d = origin,  u_min <= u <= u_max,  lam >= 0
 
-and hands its raw answer to :func:`check_solution`, which recomputes the
-residual and the bound violation itself and downgrades the status when they
-are too large.  Nothing here imports a solver package.
+No backend sees it in these units.  :class:`ScaledRayLP` equilibrates it once
+per set, and every backend solves the same scaled LP::
+
+    maximise t  subject to  G z - t d_hat = c,  -1 <= z <= 1,  t >= 0
+
+    u = mid + half * z                     mid, half = (u_max + u_min) / 2, (u_max - u_min) / 2
+    G = diag(w) B diag(half)               w_i a power of two, sum_j |G_ij| in [1/2, 1)
+    c = w * (origin - B mid)               (projected onto range(G) when the set is flat)
+    d_hat = w * d / s_d,  lam = t / s_d    s_d a power of two, max |d_hat| in [1/2, 1)
+
+so the set has unit half-width along every row, the box is the unit box and the
+direction has unit size, whatever the magnitudes of B, the limits and d
+(1e-12 ... 1e12).  The powers of two make the row and direction scalings exact:
+λ is mapped back without rounding.
+
+Each answer is then *proved*, not trusted (:meth:`ScaledRayLP.certify`).  The
+solver's row multipliers ``y`` bound ``t`` from above for every feasible point
+(weak duality, :func:`scaled_dual_bound`); an answer is proved when it is
+primal feasible and meets that bound within :data:`OPTIMALITY_RTOL` (plus a
+rounding floor).  In order:
+
+1. the solver's own point, if its residual is within :data:`PRIMAL_RTOL` of
+   t (plus a few roundings) -- the usual case for the simplex backends;
+2. else the face its duals name (generators with zero reduced cost free, the
+   others at the bound the reduced cost picks), the point moved onto it
+   exactly -- interior-point answers, degenerate faces;
+3. else the vertex its duals name, moved by dual-simplex pivots to the
+   optimal one, in exact vertex arithmetic -- e.g. a simplex answer whose
+   feasibility tolerance (1e-9) exceeds the distance to the boundary, where
+   the solver's point reaches a wrong facet;
+4. else ``t = 0`` when a dual bound proves ``t <= 0`` and the solver's point is
+   the origin (an origin on the boundary, or outside it by rounding).
+
+For 2 and 3 the solver's own answer must also lie within :data:`SOLVER_TOL`
+of the proved one (feasible, and t that close), else it was not optimal and
+the status is ``"check_failed"``, as it is when nothing is proved; the
+message says why.  Finally :func:`check_solution` recomputes the residual and
+the bounds in the caller's units.  Nothing here imports a solver package.
+
+The rounding floor: the scaled set has unit half-width, so ``eps (2 + t)`` is
+one rounding of a residual; origins within about 1e-14 of the set's size
+from the boundary are at that floor, as they are for the geometric methods.
 """
 
 from __future__ import annotations
@@ -22,35 +62,85 @@ import numpy as np
 from ...errors import ShapeError, SolverUnavailableError
 
 __all__ = [
-    "LPSolution",
-    "LPRaySolver",
-    "SetData",
-    "RayProblem",
-    "check_solution",
-    "failed_solution",
-    "require_package",
-    "as_direction",
-    "STATUSES",
     "CHECK_RTOL",
     "HIGHS_FEASIBILITY_TOL",
-    "quiet_highs",
-    "importable",
     "LAM_CLAMP",
-    "RawAnswer",
-    "LPRayBackend",
-    "dual_bound",
+    "MAX_PIVOTS",
     "OPTIMALITY_RTOL",
+    "PRIMAL_RTOL",
+    "SOLVER_TOL",
+    "STATUSES",
+    "LPRayBackend",
+    "LPRaySolver",
+    "LPSolution",
+    "Proof",
+    "RawAnswer",
+    "RayProblem",
+    "ScaledRayLP",
+    "SetData",
+    "as_direction",
+    "check_solution",
+    "dual_bound",
+    "failed_solution",
+    "importable",
+    "optimality_gap_failure",
+    "quiet_highs",
+    "require_package",
+    "scaled_dual_bound",
 ]
 
 #: The statuses an :class:`LPSolution` can carry.
 STATUSES: tuple[str, ...] = ("optimal", "infeasible", "unbounded", "failed", "check_failed")
 
-#: Relative tolerance of the post-solve check (residual and bound violation).
+#: Relative tolerance of the post-solve check in the caller's units (residual and bound violation).
 CHECK_RTOL: float = 1e-7
 #: Primal and dual feasibility tolerance given to every HiGHS-based backend.  HiGHS's
 #: default (1e-7) stops simplex about 1e-9 short of the optimum on near-parallel
 #: columns; 1e-9 reaches the exact boundary scale at no measurable cost.
 HIGHS_FEASIBILITY_TOL: float = 1e-9
+
+#: A proved answer: the dual bound exceeds t by at most this fraction of t (plus the rounding floor).
+OPTIMALITY_RTOL: float = 1e-9
+#: The solver's own point passes as it stands when its residual ``max|G z - t d_hat - c|`` plus bound
+#: violation (scaled units, where the set has unit half-width) is at most this fraction of t plus
+#: SOLVER_FLOOR roundings; otherwise the face or vertex its duals name is computed, exactly.
+PRIMAL_RTOL: float = 1e-10
+#: When the proved answer is a face or vertex computed here, the solver's own point must have a residual
+#: of at most SOLVER_TOL and its t must lie within ``SOLVER_TOL * (1 + t)`` of the proved one (scaled
+#: units, the set's half-width is 1); a solver answer further off was not optimal and is rejected.
+SOLVER_TOL: float = 1e-6
+#: Dual-simplex pivots allowed to move from the vertex the solver's duals name to the optimal one
+#: (the number of effectors plus this, per direction).
+MAX_PIVOTS: int = 8
+#: A set whose generators are thinner than this fraction of its size in some direction is flat.
+RANK_TOL: float = 1e-10
+#: A direction leaves a flat set when its part outside the set's span exceeds this fraction of its length.
+LEAVE_TOL: float = 1e-10
+#: Rows of ``B diag(half)`` smaller than this fraction of the largest are scaled like the largest.
+ROW_FLOOR: float = 1e-12
+#: ``|y . G_j|`` below this fraction of ``|y| |G_j|`` is a zero reduced cost (column j lies in the facet).
+ZERO_REDUCED_COST: float = 1e-10
+#: A vertex whose matrix ``[G_F, -d_hat]`` has ``|M| |M^-1|`` above this is treated as singular.
+VERTEX_COND_MAX: float = 1e12
+
+#: The rounding floor (in roundings eps (2 + t)) of the residual and gap of the solver's own point.
+SOLVER_FLOOR: float = 4.0
+#: Generators with ``|y·G_j| <= FACE_TOL |y| |G_j|`` (the solver's duals) are free on the face they name.
+FACE_TOL: float = 1e-7
+#: The solver's point counts as the origin itself (for λ = 0 on the boundary) within this residual,
+#: in scaled units (the set's half-width is 1; the origin may lie outside by ORIGIN_TOL of its size).
+BOUNDARY_SLACK: float = 1e-8
+#: The rounding floor (in roundings eps (2 + t)) of the face and vertex the duals name, computed
+#: with one refinement step: a point on the wrong face leaves a larger least-squares residual.
+VERTEX_FLOOR: float = 16.0
+#: A free generator of a vertex beyond its limit by more than this many roundings is pivoted out.
+PIVOT_FLOOR: float = 8.0
+
+_EPS = float(np.finfo(np.float64).eps)
+# The reductions without numpy's Python-level wrappers (the proof runs once per direction on tiny arrays).
+_MAX = np.maximum.reduce
+_MIN = np.minimum.reduce
+_SUM = np.add.reduce
 
 
 def quiet_highs(highspy: ModuleType) -> object:
@@ -94,13 +184,19 @@ class LPSolution:
     status : str
         One of ``"optimal"``, ``"infeasible"``, ``"unbounded"``, ``"failed"``
         (solver error or any other solver status) or ``"check_failed"`` (the
-        solver said optimal but its answer did not pass the post-solve check).
+        solver said optimal but its answer was not proved: infeasible, or
+        not optimal, or not within :data:`SOLVER_TOL` of the proved optimum;
+        the message says which).
     message : str
         The solver's own status text, or why the check failed.
     residual : float
-        ``max |B u - origin - scale d|`` of the solver's answer (inf if there is none).
+        ``max |B u - origin - scale d|`` of the reported answer (inf if there is none).
     bound_violation : float
         ``max(0, u_min - u, u - u_max)`` over effectors (inf if there is no answer).
+    upper_bound : float
+        The upper bound on λ that the duals prove (weak duality), in units of
+        ``d``; ``scale <= upper_bound <= scale (1 + OPTIMALITY_RTOL)`` plus
+        rounding for a proved answer.  NaN when nothing was proved.
     """
 
     scale: float
@@ -109,6 +205,7 @@ class LPSolution:
     message: str
     residual: float
     bound_violation: float
+    upper_bound: float = float("nan")
 
     @property
     def ok(self) -> bool:
@@ -167,7 +264,7 @@ class RayProblem:
         ``CHECK_RTOL * max(1, max|u|)`` instead.
     """
 
-    __slots__ = ("B", "u_min", "u_max", "origin", "k", "m", "scale_ref", "residual_tol", "bound_tol")
+    __slots__ = ("B", "bound_tol", "k", "m", "origin", "residual_tol", "scale_ref", "u_max", "u_min")
 
     def __init__(self, ams: SetData) -> None:
         B = np.array(ams.B, dtype=np.float64, order="C")
@@ -206,6 +303,496 @@ class RayProblem:
             self.bound_tol = CHECK_RTOL * max(1.0, float(umag.max(initial=0.0)))
 
 
+def _power_of_two_above(x: np.ndarray | float) -> np.ndarray | float:
+    """The power of two ``p`` with ``x / p`` in [1/2, 1) (``x > 0``), exactly."""
+    _, e = np.frexp(x)
+    return np.ldexp(1.0, e)
+
+
+@dataclass(frozen=True)
+class Proof:
+    """What :meth:`ScaledRayLP.certify` found for one answer, in scaled units.
+
+    Attributes
+    ----------
+    z : numpy.ndarray, shape (m,) or None
+        The proved effector point in ``[-1, 1]`` (None when nothing was proved).
+    t : float
+        The proved scale ``t`` (NaN when nothing was proved).
+    upper : float
+        The dual bound on ``t`` (NaN when nothing was proved).
+    how : str
+        ``"solver"`` (the solver's own point passed), ``"face"`` (the solver's point
+        moved onto the face its duals name), ``"vertex"`` (the vertex its duals
+        name, after ``pivots`` dual-simplex pivots), ``"leaving"`` (the direction
+        leaves a flat set: ``t = 0``, proved by a normal of the set's span) or
+        ``"boundary"`` (``t = 0``: a dual bound proves ``t <= 0`` and the solver's
+        point is the origin).
+    pivots : int
+    why : str or None
+        Why the answer is not proved (None when it is).
+    """
+
+    z: np.ndarray | None
+    t: float
+    upper: float
+    how: str
+    pivots: int = 0
+    why: str | None = None
+
+
+def scaled_dual_bound(G: np.ndarray, c: np.ndarray, d_hat: np.ndarray, y: np.ndarray) -> tuple[float, float]:
+    """The bound on ``t`` that multipliers ``y`` of the rows ``G z - t d_hat = c`` prove, and its rounding.
+
+    For every feasible (z, t), ``t (y·d_hat) = y·G z - y·c <= sum_j |y·G_j| - y·c``
+    (the box is ``[-1, 1]``), so ``t <= (sum_j |y·G_j| - y·c) / (y·d_hat)``
+    whenever ``y·d_hat > 0``; ``y`` is turned to make it so (any sign convention
+    of a solver's duals works).
+
+    Parameters
+    ----------
+    G : numpy.ndarray, shape (r, m)
+    c, d_hat : numpy.ndarray, shape (r,)
+    y : numpy.ndarray, shape (r,)
+
+    Returns
+    -------
+    bound : float
+        ``inf`` when ``y·d_hat`` is zero or ``y`` is not finite (nothing proved).
+    rounding : float
+        A bound on the floating-point error of ``bound``.
+    """
+    yd = float(y @ d_hat)
+    if yd < 0.0:
+        y, yd = -y, -yd
+    if not yd > 0.0 or not np.all(np.isfinite(y)):
+        return float("inf"), float("inf")
+    g = y @ G
+    l1 = float(np.abs(y).sum())
+    bound = (float(np.abs(g).sum()) - float(y @ c)) / yd
+    rounding = 16.0 * (G.shape[1] + G.shape[0] + 2) * _EPS * l1 * (1.0 + float(np.abs(c).max(initial=0.0))) / yd
+    return bound, rounding
+
+
+class ScaledRayLP:
+    """The equilibrated ray LP of one set, which every backend solves, and the proof of its answers.
+
+    ``maximise t  s.t.  G z - t d_hat = c,  -1 <= z <= 1,  t >= 0`` with
+    ``u = mid + half z``, ``G = diag(w) B diag(half)``, ``c = w (origin - B mid)``,
+    ``d_hat = w d / s_d`` and ``lam = t / s_d`` (see the module docstring).
+
+    Parameters
+    ----------
+    problem : RayProblem
+
+    Attributes
+    ----------
+    G : numpy.ndarray, shape (k, m)
+        Read-only; every row has 1-norm in [1/2, 1) (rows of zeros stay zero).
+    c : numpy.ndarray, shape (k,)
+        Read-only; ``|c_i| <= sum_j |G_ij|`` when the origin is inside.  For a
+        flat set its part outside range(G) (at most the origin tolerance) is
+        dropped, as the geometric methods do.
+    row_weight : numpy.ndarray, shape (k,)
+        ``w``, powers of two.
+    mid, half : numpy.ndarray, shape (m,)
+    rank : int
+        Dimension of range(G); ``rank < k`` means the set is flat.
+    k, m : int
+    """
+
+    __slots__ = (
+        "G",
+        "_Gr",
+        "_Q",
+        "_colnorm",
+        "_colnorm_full",
+        "_cr",
+        "_dual_round",
+        "_live",
+        "_round",
+        "c",
+        "half",
+        "k",
+        "m",
+        "mid",
+        "rank",
+        "row_weight",
+        "u_max",
+        "u_min",
+    )
+
+    def __init__(self, problem: RayProblem) -> None:
+        B, lo, hi = problem.B, problem.u_min, problem.u_max
+        k, m = problem.k, problem.m
+        mid = 0.5 * (lo + hi)
+        half = 0.5 * (hi - lo)
+        G0 = B * half
+        c0 = problem.origin - B @ mid
+        size = np.abs(G0).sum(axis=1)
+        top = float(size.max(initial=0.0))
+        if top > 0.0 and math.isfinite(top):
+            size = np.maximum(size, ROW_FLOOR * top)
+            w = 1.0 / _power_of_two_above(size)
+        else:
+            w = np.ones(k)
+        G = G0 * w[:, None]
+        c = c0 * w
+        if G.any():
+            U, s, _ = np.linalg.svd(G, full_matrices=False)
+            rank = int(np.sum(s > RANK_TOL * s[0]))
+        else:
+            U, rank = np.zeros((k, 0)), 0
+        if rank < k:
+            Q = np.ascontiguousarray(U[:, :rank])
+            cr = Q.T @ c
+            c = Q @ cr
+            Gr = Q.T @ G
+        else:
+            Q, cr, Gr = None, c, G
+        for arr in (G, c, w, mid, half):
+            arr.flags.writeable = False
+        self.k, self.m = k, m
+        self.G, self.c, self.row_weight, self.mid, self.half = G, c, w, mid, half
+        self.u_min, self.u_max = lo, hi
+        self.rank = rank
+        self._Q, self._Gr, self._cr = Q, np.ascontiguousarray(Gr), cr
+        colnorm = np.sqrt(np.einsum("ij,ij->j", Gr, Gr)) if rank else np.zeros(m)
+        self._colnorm = colnorm
+        self._colnorm_full = np.sqrt(np.einsum("ij,ij->j", G, G))
+        self._live = colnorm > RANK_TOL * float(colnorm.max(initial=0.0)) if rank else np.zeros(m, dtype=bool)
+        self._round = 16.0 * (m + k + 2)
+        # rounding of the dual bound per unit of |y|_1 / (y·d_hat) (as in scaled_dual_bound)
+        self._dual_round = 16.0 * (m + k + 2) * _EPS * (1.0 + float(np.abs(c).max(initial=0.0)))
+
+    # -------------------------------------------------------------- mapping
+    def scale_direction(self, d: np.ndarray) -> tuple[np.ndarray, float]:
+        """``(d_hat, s_d)`` with ``d_hat = w d / s_d``, ``max|d_hat|`` in [1/2, 1) and ``lam = t / s_d``.
+
+        Parameters
+        ----------
+        d : numpy.ndarray, shape (k,)
+            Finite and non-zero, in the caller's units.
+        """
+        wd = self.row_weight * d
+        _, e = math.frexp(float(_MAX(np.abs(wd))))
+        s_d = math.ldexp(1.0, e)
+        return wd * (1.0 / s_d), s_d
+
+    def to_original(self, z: np.ndarray, t: float, s_d: float) -> tuple[np.ndarray, float]:
+        """``(u, lam)`` in the caller's units from a scaled answer (u clipped to the limits, ``lam = t / s_d``)."""
+        u = self.half * z
+        u += self.mid
+        return np.minimum(np.maximum(u, self.u_min, out=u), self.u_max, out=u), t / s_d
+
+    # -------------------------------------------------------------- proof
+    def _passes(
+        self, d_hat: np.ndarray, z: np.ndarray, t: float, y: np.ndarray, factor: float, primal_rtol: float
+    ) -> tuple[float, float, str | None]:
+        """``(t, upper, why)``: does (z, t) with multipliers y pass the proof (why None)?
+
+        ``factor * eps * (2 + t)`` is the rounding floor of the primal residual and of the gap;
+        the residual may also be ``primal_rtol * t``.  Written with few numpy calls (it runs for
+        every direction) and so that NaN anywhere fails a test.
+        """
+        G = self.G
+        floor = factor * _EPS * (2.0 + abs(t))
+        if -floor <= t < 0.0:
+            t = 0.0
+        if not t >= 0.0:
+            return t, math.nan, f"t = {t:.3g} < 0 or not finite"
+        violation = max(float(_MAX(z)) - 1.0, -1.0 - float(_MIN(z)), 0.0)
+        r = G @ z
+        r -= self.c
+        r -= t * d_hat
+        residual = float(_MAX(np.abs(r))) + violation
+        primal_tol = primal_rtol * t + floor
+        if not residual <= primal_tol:
+            return t, math.nan, (
+                f"residual plus bound violation {residual:.3g} exceeds {primal_tol:.3g} (scaled units, set half-width 1)"
+            )
+        yd = float(y @ d_hat)
+        if yd < 0.0:
+            y, yd = -y, -yd
+        if not yd > 0.0:
+            return t, math.nan, "the duals prove no bound (y·d = 0 or not finite)"
+        l1 = float(_SUM(np.abs(y)))
+        upper = (float(_SUM(np.abs(y @ G))) - float(y @ self.c)) / yd
+        rounding = self._dual_round * l1 / yd
+        if not upper - t <= OPTIMALITY_RTOL * t + floor + rounding:
+            return t, upper, (
+                f"not proved optimal: the duals bound t by {upper:.12g}, {upper - t:.3g} above t = {t:.12g}"
+            )
+        reach = (residual + floor) * l1 / yd  # how far t may exceed the bound: its own infeasibility
+        if not t - upper <= reach + rounding:
+            return t, upper, f"t = {t:.12g} exceeds the dual bound {upper:.12g} by {t - upper:.3g}"
+        return t, upper, None
+
+    def certify(
+        self,
+        d_hat: np.ndarray,
+        z: np.ndarray | None,
+        t: float | None,
+        y: np.ndarray | None,
+    ) -> Proof:
+        """Prove a solver's answer optimal, or the face or vertex its duals name, or say why not.
+
+        The steps are those of the module docstring (solver point, face, vertex
+        with dual-simplex pivots, boundary).
+
+        Parameters
+        ----------
+        d_hat : numpy.ndarray, shape (k,)
+            The scaled direction the solver was given.
+        z : numpy.ndarray, shape (m,), or None
+            The solver's point (scaled, nominally in [-1, 1]).
+        t : float or None
+            The solver's scale.
+        y : numpy.ndarray, shape (k,), or None
+            The solver's multipliers of the k equality rows (any sign).
+
+        Returns
+        -------
+        Proof
+            ``why`` is None when the returned (z, t) is proved: primal feasible
+            (the solver's point to ``PRIMAL_RTOL t`` plus 4 roundings, a computed
+            face or vertex to 16 roundings) and the dual bound within
+            ``OPTIMALITY_RTOL t`` plus its rounding.
+        """
+        if z is None or t is None:
+            return Proof(None, float("nan"), float("nan"), "solver", why="the solver returned no point")
+        z = np.asarray(z, dtype=np.float64)
+        t = float(t)
+        if z.shape != (self.m,):
+            return Proof(None, float("nan"), float("nan"), "solver", why=f"the solver returned z of shape {z.shape}; expected ({self.m},)")
+        y = None if y is None else np.asarray(y, dtype=np.float64)
+        if y is not None and y.shape != (self.k,):
+            y = None
+        first_why = "the solver returned no duals"
+        if y is not None:
+            t_ok, upper, first_why = self._passes(d_hat, z, t, y, SOLVER_FLOOR, PRIMAL_RTOL)
+            if first_why is None:
+                return Proof(z, t_ok, upper, "solver")
+        if y is not None and not np.all(np.isfinite(y)):
+            y = None
+        proof = None if y is None else self._face(d_hat, z, t, y)
+        if proof is None or proof.why is not None:
+            proof = self._vertex(d_hat, z, y)
+        if proof.why is not None:
+            boundary = self._boundary(d_hat, z, t, y, proof.upper)
+            if boundary is not None:
+                return boundary
+            return Proof(None, math.nan, math.nan, proof.how, proof.pivots, f"{first_why}; {proof.why}")
+        # The proof holds; the solver's own answer must be feasible and optimal within its tolerance.
+        miss = self._residual(d_hat, z, t) if math.isfinite(t) else math.inf
+        off = abs(t - proof.t)
+        if not (miss <= SOLVER_TOL and off <= SOLVER_TOL * (1.0 + proof.t)):
+            return Proof(
+                None, math.nan, proof.upper, proof.how, proof.pivots,
+                f"not proved optimal: the solver's t = {t:.12g} (residual {miss:.3g}) is not the optimum "
+                f"t = {proof.t:.12g} that its duals prove ({first_why})",
+            )
+        return proof
+
+    def _residual(self, d_hat: np.ndarray, z: np.ndarray, t: float) -> float:
+        """``max|G z - t d_hat - c|`` plus the bound violation of z (scaled units; NaN-safe: NaN gives NaN)."""
+        r = self.G @ z
+        r -= self.c
+        r -= t * d_hat
+        return float(_MAX(np.abs(r))) + max(float(_MAX(z)) - 1.0, -1.0 - float(_MIN(z)), 0.0)
+
+    def _face(self, d_hat: np.ndarray, z0: np.ndarray, t0: float, y0: np.ndarray) -> Proof | None:
+        """The solver's point moved onto the face its duals name, exactly, then proved with those duals.
+
+        The generators with a zero reduced cost (``|y·G_j| <= FACE_TOL |y| |G_j|``) stay free, the
+        others go to the bound their reduced cost picks; the free ones and t get the smallest change
+        that solves ``G z - t d_hat = c`` exactly, and any that leaves the box is fixed at its bound.
+        Degenerate faces (parallel or coplanar generators) need no pivot here.
+        """
+        G = self.G
+        yd = float(y0 @ d_hat)
+        if yd < 0.0:
+            y0, yd = -y0, -yd
+        if not yd > 0.0 or not math.isfinite(t0) or not np.all(np.isfinite(z0)):
+            return None
+        g = y0 @ G
+        free = np.abs(g) <= FACE_TOL * float(np.linalg.norm(y0)) * self._colnorm_full
+        z = np.where(free, np.clip(z0, -1.0, 1.0), np.sign(g))
+        t = t0
+        for _ in range(int(free.sum()) + 1):
+            idx = np.flatnonzero(free)
+            A = np.empty((self.k, idx.size + 1))
+            A[:, : idx.size] = G[:, idx]
+            A[:, idx.size] = -d_hat
+            zf, tf = z[idx], t
+            for _refine in range(2):
+                r = self.c - G @ np.where(free, 0.0, z) - A[:, : idx.size] @ zf + tf * d_hat
+                step = np.linalg.lstsq(A, r, rcond=None)[0]
+                zf = zf + step[: idx.size]
+                tf = tf + float(step[idx.size])
+            over = np.abs(zf) - 1.0
+            worst = int(np.argmax(over)) if idx.size else -1
+            if idx.size == 0 or over[worst] <= PIVOT_FLOOR * _EPS:
+                z[idx] = np.clip(zf, -1.0, 1.0)
+                t = tf
+                break
+            j = idx[worst]
+            z[j] = math.copysign(1.0, zf[worst])
+            free[j] = False
+        else:  # pragma: no cover - the loop fixes one generator per pass
+            return None
+        t, upper, why = self._passes(d_hat, z, t, y0, VERTEX_FLOOR, 0.0)
+        return Proof(z if why is None else None, t, upper, "face", 0, why)
+
+    def _boundary(
+        self, d_hat: np.ndarray, z0: np.ndarray, t0: float, y0: np.ndarray | None, upper: float
+    ) -> Proof | None:
+        """``t = 0`` when a dual bound proves ``t <= 0`` up to rounding and the solver's point is the origin.
+
+        The origin on the boundary (or outside it by no more than the set's own
+        tolerance, which a rounded ``origin = B u`` often is) leaves no vertex
+        with ``t >= 0`` for the directions that point out: λ = 0, as the
+        geometric methods say.
+        """
+        bounds = [upper]
+        if y0 is not None:
+            bounds.append(scaled_dual_bound(self.G, self.c, d_hat, y0)[0])
+        bound = min(b for b in bounds if not math.isnan(b)) if any(not math.isnan(b) for b in bounds) else math.nan
+        if not bound <= self._round * _EPS * 2.0:
+            return None
+        if not (math.isfinite(t0) and abs(t0) <= SOLVER_TOL and np.all(np.isfinite(z0))):
+            return None
+        z = np.clip(z0, -1.0, 1.0)
+        miss = float(np.abs(self.G @ z - self.c).max())
+        if not miss <= BOUNDARY_SLACK:
+            return None
+        return Proof(z, 0.0, max(bound, 0.0), "boundary")
+
+    def _vertex(self, d_hat: np.ndarray, z0: np.ndarray, y0: np.ndarray | None) -> Proof:
+        """The optimal vertex, reached from the one ``y0`` (or, without duals, ``z0``) names."""
+        Q, Gr, cr = self._Q, self._Gr, self._cr
+        r = self.rank
+        z_anchor = np.clip(np.where(np.isfinite(z0), z0, 0.0), -1.0, 1.0)
+        if Q is not None:
+            dr = Q.T @ d_hat
+            off = d_hat - Q @ dr
+            off_norm = float(np.linalg.norm(off))
+            if r == 0 or off_norm > LEAVE_TOL * float(np.linalg.norm(d_hat)):
+                # Leaves the set's span at once: t = 0, and y = off / |off|^2 (y·d_hat = 1, y ⟂ range G,
+                # c in range G) proves t <= 0.
+                y = off / (off_norm * off_norm)
+                upper, _ = scaled_dual_bound(self.G, self.c, d_hat, y)
+                residual = float(np.abs(self.G @ z_anchor - self.c).max())
+                if not residual <= SOLVER_TOL:  # the solver's point is a preimage of the origin
+                    return Proof(None, float("nan"), float("nan"), "leaving", why=(
+                        f"the direction leaves the flat set, but the solver's point misses the origin by {residual:.3g}"
+                    ))
+                return Proof(z_anchor, 0.0, max(upper, 0.0), "leaving")
+            y_start = None if y0 is None else Q.T @ y0
+        else:
+            dr = d_hat
+            y_start = y0
+        live = self._live
+        colnorm = self._colnorm
+        m = self.m
+        # Order of preference for the k-1 free generators of the vertex: the smallest reduced costs.
+        if y_start is not None and abs(float(y_start @ dr)) > 0.0:
+            score = np.abs(y_start @ Gr) / np.where(live, colnorm, 1.0)
+        else:
+            score = np.abs(z_anchor)  # without duals: the most interior first
+        score = np.where(live, score, np.inf)
+        order = np.argsort(score, kind="stable")
+        n_free = r - 1
+        free = order[:n_free]
+        inv = self._inverse(free, dr)
+        if inv is None:
+            free = self._greedy(order, dr)
+            inv = None if free is None else self._inverse(free, dr)
+            if inv is None:
+                return Proof(None, float("nan"), float("nan"), "vertex", why="no vertex: the generators and the direction are dependent")
+        max_pivots = m + MAX_PIVOTS
+        pivots = 0
+        best = math.inf  # the lowest dual bound met so far (every vertex's y is a valid one)
+        not_free = np.ones(m, dtype=bool)
+        while True:
+            y = -inv[n_free]  # M^T y = -e_last: y ⟂ G_free and y·dr = 1
+            g = y @ Gr
+            not_free[:] = True
+            not_free[free] = False
+            zero = np.abs(g) <= ZERO_REDUCED_COST * float(np.linalg.norm(y)) * colnorm
+            z = np.where(zero | ~live, z_anchor, np.sign(g))
+            rhs = cr - Gr[:, not_free] @ z[not_free]
+            sol = inv @ rhs
+            sol += inv @ (rhs - Gr[:, free] @ sol[:n_free] + sol[n_free] * dr)  # one refinement step
+            alpha = sol[:n_free]
+            t = float(sol[n_free])
+            best = min(best, float(np.abs(g).sum() - y @ cr))  # f(y) with y·dr = 1
+            excess = np.abs(alpha) - 1.0
+            worst = int(np.argmax(excess)) if n_free else -1
+            if n_free == 0 or excess[worst] <= PIVOT_FLOOR * _EPS:
+                break
+            if pivots >= max_pivots:
+                return Proof(None, float("nan"), best, "vertex", pivots, f"no optimal vertex within {max_pivots} pivots")
+            # Dual-simplex pivot: free generator `worst` goes to the bound it exceeds; y moves along the
+            # edge e (e ⟂ the other free generators, e·dr = 0, sign(e·G_worst) = sign(alpha_worst)),
+            # which lowers the bound, until a reduced cost changes sign.
+            ge = math.copysign(1.0, alpha[worst]) * (inv[worst] @ Gr)
+            blocking = not_free & live & ~zero & (g * ge < 0.0)
+            if not blocking.any():
+                return Proof(None, float("nan"), -math.inf, "vertex", pivots, "the dual is unbounded: the origin is outside the set")
+            step = np.full(m, np.inf)
+            step[blocking] = -g[blocking] / ge[blocking]
+            free = free.copy()
+            free[worst] = int(np.argmin(step))
+            pivots += 1
+            inv = self._inverse(free, dr)
+            if inv is None:
+                return Proof(None, float("nan"), best, "vertex", pivots, "the vertex matrix became singular")
+        z = z.copy()
+        z[free] = np.clip(alpha, -1.0, 1.0)
+        y_full = y if Q is None else Q @ y
+        t, upper, why = self._passes(d_hat, z, t, y_full, VERTEX_FLOOR, 0.0)
+        if why is not None:
+            return Proof(None, float("nan"), min(best, upper) if math.isfinite(upper) else best, "vertex", pivots,
+                         f"the vertex is not proved: {why}")
+        return Proof(z, t, upper, "vertex", pivots)
+
+    def _inverse(self, free: np.ndarray, dr: np.ndarray) -> np.ndarray | None:
+        """The inverse of the vertex matrix ``M = [G_free, -dr]``, or None if it is (nearly) singular."""
+        if np.any(~self._live[free]):
+            return None
+        M = np.empty((self.rank, self.rank))
+        M[:, : free.size] = self._Gr[:, free]
+        M[:, free.size] = -dr
+        try:
+            inv = np.linalg.inv(M)
+        except np.linalg.LinAlgError:
+            return None
+        if not np.abs(M).sum(axis=0).max() * np.abs(inv).sum(axis=0).max() <= VERTEX_COND_MAX:
+            return None
+        return inv
+
+    def _greedy(self, order: np.ndarray, dr: np.ndarray) -> np.ndarray | None:
+        """The first ``rank - 1`` generators in ``order`` independent of each other and of ``dr``."""
+        r = self.rank
+        basis = [dr / float(np.linalg.norm(dr))]
+        chosen: list[int] = []
+        for j in order:
+            if not self._live[j]:
+                continue
+            v = self._Gr[:, j].copy()
+            for _ in range(2):
+                for b in basis:
+                    v -= float(b @ v) * b
+            norm = float(np.linalg.norm(v))
+            if norm > 1e-6 * self._colnorm[j]:
+                chosen.append(int(j))
+                basis.append(v / norm)
+                if len(chosen) == r - 1:
+                    return np.array(chosen, dtype=np.intp)
+        return None
+
+
 def failed_solution(problem: RayProblem, status: str, message: str) -> LPSolution:
     """An :class:`LPSolution` without an answer (NaN scale and u, infinite residual).
 
@@ -235,18 +822,23 @@ def check_solution(
     status: str,
     message: str,
     dual: np.ndarray | None = None,
+    *,
+    upper_bound: float = float("nan"),
 ) -> LPSolution:
-    """Check a backend's raw answer and build the :class:`LPSolution`.
+    """Check an answer in the caller's units and build the :class:`LPSolution`.
 
     A non-optimal ``status`` gives NaN ``scale`` and ``u``.  For an optimal one
     the residual ``max |B u - origin - lam d|`` and the bound violation are
     recomputed here; the status becomes ``"check_failed"`` (NaN scale and u,
     measured residual and violation kept) when the residual exceeds
     ``problem.residual_tol``, the violation exceeds ``problem.bound_tol``, the
-    answer is not finite or ``lam`` is negative beyond noise, or -- given the
-    solver's ``dual`` -- when the duals do not prove ``lam`` optimal
-    (:func:`dual_bound` above ``lam`` by more than :data:`OPTIMALITY_RTOL`).
-    Tiny negative ``lam`` (``|lam d| < LAM_CLAMP * scale_ref``) is clamped to 0.
+    answer is not finite or ``lam`` is negative beyond noise, or -- given
+    ``dual`` -- when those multipliers do not prove ``lam`` optimal
+    (:func:`optimality_gap_failure`).  Tiny negative ``lam``
+    (``|lam d| < LAM_CLAMP * scale_ref``) is clamped to 0.
+
+    :class:`LPRayBackend` proves optimality in scaled units first
+    (:meth:`ScaledRayLP.certify`) and then calls this without ``dual``.
 
     Parameters
     ----------
@@ -255,15 +847,17 @@ def check_solution(
     direction : numpy.ndarray, shape (k,)
         The direction as given to ``solve`` (not normalised).
     u : numpy.ndarray, shape (m,), or None
-        The solver's effector commands (None if it returned none).
+        The effector commands (None if the solver returned none).
     lam : float or None
-        The solver's scale, in units of ``direction``.
+        The scale, in units of ``direction``.
     status : str
         The status mapped from the solver's own (one of :data:`STATUSES`).
     message : str
         The solver's status text.
     dual : numpy.ndarray, shape (k,), optional
-        The solver's multipliers of the equality rows (an optimality certificate).
+        Multipliers of the rows ``B u - lam d = origin`` (an optimality certificate, any sign).
+    upper_bound : float, optional
+        The proved upper bound on λ, carried into the solution.
 
     Returns
     -------
@@ -279,12 +873,15 @@ def check_solution(
         return failed_solution(
             problem, "check_failed", f"solver returned u of shape {u.shape}; expected ({problem.m},)"
         )
-    if -LAM_CLAMP * problem.scale_ref / float(np.abs(direction).max()) < lam < 0.0:
+    if lam < 0.0 and -LAM_CLAMP * problem.scale_ref / float(_MAX(np.abs(direction))) < lam:
         lam = 0.0
     # Written so that NaN anywhere fails the "<=" tests below.
-    residual = float(np.abs(problem.B @ u - problem.origin - lam * direction).max())
-    violation = float(np.maximum(problem.u_min - u, u - problem.u_max).max())
-    if violation < 0.0:  # NaN stays NaN
+    r = problem.B @ u
+    r -= problem.origin
+    r -= lam * direction
+    residual = float(_MAX(np.abs(r)))
+    violation = max(float(_MAX(problem.u_min - u)), float(_MAX(u - problem.u_max)))
+    if violation < 0.0:  # noqa: PLR1730 - NaN stays NaN (max() would not keep it)
         violation = 0.0
     why = None
     if not math.isfinite(lam):
@@ -297,6 +894,8 @@ def check_solution(
         why = f"bound violation {violation:.3g} exceeds {problem.bound_tol:.3g}"
     elif dual is not None:
         why = optimality_gap_failure(problem, direction, lam, dual)
+        if why is None:
+            upper_bound = dual_bound(problem, direction, dual)
     if why is not None:
         return LPSolution(
             scale=float("nan"),
@@ -307,17 +906,13 @@ def check_solution(
             bound_violation=violation if math.isfinite(violation) else float("inf"),
         )
     return LPSolution(
-        scale=lam, u=u, status="optimal", message=message, residual=residual, bound_violation=violation
+        scale=lam, u=u, status="optimal", message=message, residual=residual, bound_violation=violation,
+        upper_bound=float(upper_bound),
     )
 
 
-#: Relative tolerance of the optimality certificate: the dual bound may exceed λ by this fraction of
-#: ``max(λ, scale_ref / max|d|)`` (the LP's own feasibility tolerance is 1e-9 of the set's size).
-OPTIMALITY_RTOL: float = 1e-7
-
-
 def dual_bound(problem: RayProblem, direction: np.ndarray, dual: np.ndarray) -> float:
-    """The upper bound on λ that multipliers ``y`` of the rows ``B u - λ d = origin`` prove.
+    """The upper bound on λ that multipliers ``y`` of the rows ``B u - λ d = origin`` prove (caller's units).
 
     For every feasible (u, λ), ``λ (y·d) = y·B u - y·origin``, and ``y·B u`` is
     at most the support ``y·B mid + Σ_j |y·B_j| half_j`` of the box, so
@@ -345,18 +940,28 @@ def dual_bound(problem: RayProblem, direction: np.ndarray, dual: np.ndarray) -> 
 
 
 def optimality_gap_failure(problem: RayProblem, direction: np.ndarray, lam: float, dual: np.ndarray) -> str | None:
-    """Why ``lam`` is not proved optimal by ``dual`` (None when the dual bound meets it within :data:`OPTIMALITY_RTOL`)."""
-    bound = dual_bound(problem, direction, dual)
-    tol = OPTIMALITY_RTOL * max(lam, problem.scale_ref / float(np.abs(direction).max()))
-    if bound - lam <= tol:
-        return None
-    return f"not proved optimal: the solver's duals bound lam by {bound:.9g}, {bound - lam:.3g} above lam = {lam:.9g}"
+    """Why ``lam`` is not proved optimal by ``dual`` in the caller's units (None when it is).
+
+    Proved means the dual bound is at most ``OPTIMALITY_RTOL * lam`` plus its
+    rounding floor above ``lam`` (and not below it by more than that floor).
+    """
+    y = np.asarray(dual, dtype=np.float64)
+    bound = dual_bound(problem, direction, y)
+    yd = abs(float(y @ direction))
+    if not math.isfinite(bound):
+        return "not proved optimal: the duals prove no bound (y·d = 0)"
+    umag = np.maximum(np.abs(problem.u_min), np.abs(problem.u_max))
+    size = float(np.abs(y) @ (np.abs(problem.B) @ umag + np.abs(problem.origin)))
+    floor = 16.0 * (problem.m + problem.k + 2) * _EPS * size / yd + CHECK_RTOL * problem.scale_ref * float(np.abs(y).sum()) / yd
+    if bound - lam > OPTIMALITY_RTOL * lam + floor:
+        return f"not proved optimal: the solver's duals bound lam by {bound:.9g}, {bound - lam:.3g} above lam = {lam:.9g}"
+    if lam - bound > floor:
+        return f"lam = {lam:.9g} exceeds the dual bound {bound:.9g} by {lam - bound:.3g}"
+    return None
 
 
 def importable(module: str) -> bool:
     """True if ``module`` imports (a backend's ``is_available``)."""
-    import importlib
-
     try:
         importlib.import_module(module)
     except ImportError:
@@ -398,7 +1003,10 @@ def as_direction(problem: RayProblem, direction: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class RawAnswer:
-    """What a backend's solver said for one direction, before alloc checks it.
+    """What a backend's solver said for one scaled direction, before alloc proves it.
+
+    Everything is in the units of the scaled LP the backend was built from
+    (:class:`ScaledRayLP`): ``G z - t d_hat = c``, ``-1 <= z <= 1``, ``t >= 0``.
 
     Attributes
     ----------
@@ -407,31 +1015,35 @@ class RawAnswer:
         (anything not in it is ``"failed"``).
     message : str
         The solver's status text, or the error it raised.
-    u : numpy.ndarray, shape (m,), or None
-        The effector commands, if the solver returned any.
-    lam : float or None
-        The scale, in units of the direction passed to ``solve``.
+    z : numpy.ndarray, shape (m,), or None
+        The scaled effector point, if the solver returned one.
+    t : float or None
+        The scaled boundary scale (``lam = t / s_d``).
     dual : numpy.ndarray, shape (k,), or None
-        Multipliers of the equality rows ``B u - lam d = origin`` (in the
-        original rows' units; any sign convention), checked as an optimality
-        certificate by :func:`dual_bound`.
+        Multipliers of the k equality rows ``G z - t d_hat = c`` (any sign
+        convention), the optimality certificate (:func:`scaled_dual_bound`).
     """
 
     status: object
     message: str
-    u: np.ndarray | None = None
-    lam: float | None = None
+    z: np.ndarray | None = None
+    t: float | None = None
     dual: np.ndarray | None = None
 
 
 class LPRayBackend:
-    """The one solve path of every LP backend: build once, then per direction run, map the status, check.
+    """The one solve path of every LP backend: scale, build once, then per direction run, map, prove, check.
 
     A backend declares ``method``, ``package`` (the module it needs) and
     ``STATUS_MAP`` (its solver's statuses to :data:`STATUSES`), and implements
-    ``_build(module, problem)`` (once per set) and ``_run(d) -> RawAnswer``
-    (once per direction).  :meth:`solve` hands every answer to
-    :func:`check_solution`, so no backend can skip the post-solve check.
+    ``_build(module, lp)`` (once per set, ``lp`` a :class:`ScaledRayLP`: the
+    scaled data ``lp.G`` (k, m), ``lp.c`` (k,), box ``[-1, 1]``, ``t >= 0``) and
+    ``_run(d_hat) -> RawAnswer`` (once per direction; ``d_hat`` (k,) is the
+    scaled direction, the answer is in scaled units with the row duals).
+    :meth:`solve` scales the direction, proves every answer
+    (:meth:`ScaledRayLP.certify`), maps it back (exactly: powers of two) and
+    checks it in the caller's units (:func:`check_solution`), so no backend
+    can skip either step.
 
     Parameters
     ----------
@@ -460,12 +1072,13 @@ class LPRayBackend:
         module = require_package(self.package, self.method, self.pip_name)
         self.warm_start = bool(warm_start)
         self._problem = RayProblem(ams)
-        self._build(module, self._problem)
+        self._scaled = ScaledRayLP(self._problem)
+        self._build(module, self._scaled)
 
-    def _build(self, module: ModuleType, problem: RayProblem) -> None:  # pragma: no cover - abstract
+    def _build(self, module: ModuleType, lp: ScaledRayLP) -> None:  # pragma: no cover - abstract
         raise NotImplementedError
 
-    def _run(self, d: np.ndarray) -> RawAnswer:  # pragma: no cover - abstract
+    def _run(self, d_hat: np.ndarray) -> RawAnswer:  # pragma: no cover - abstract
         raise NotImplementedError
 
     def solve(self, direction: np.ndarray) -> LPSolution:
@@ -479,12 +1092,22 @@ class LPRayBackend:
         Returns
         -------
         LPSolution
-            ``scale`` is in units of the length of ``direction``.
+            ``scale`` is in units of the length of ``direction``; ``"optimal"``
+            only when proved (see :meth:`ScaledRayLP.certify`).
         """
         p = self._problem
+        lp = self._scaled
         d = as_direction(p, direction)
-        raw = self._run(d)
-        return check_solution(p, d, raw.u, raw.lam, self.STATUS_MAP.get(raw.status, "failed"), raw.message, raw.dual)
+        d_hat, s_d = lp.scale_direction(d)
+        raw = self._run(d_hat)
+        status = self.STATUS_MAP.get(raw.status, "failed")
+        if status != "optimal":
+            return failed_solution(p, status, raw.message)
+        proof = lp.certify(d_hat, raw.z, raw.t, raw.dual)
+        if proof.why is not None:
+            return failed_solution(p, "check_failed", f"post-solve check failed ({raw.message}): {proof.why}")
+        u, lam = lp.to_original(proof.z, proof.t, s_d)
+        return check_solution(p, d, u, lam, "optimal", raw.message, upper_bound=proof.upper / s_d)
 
 
 #: The type :func:`alloc.rays.lp.make_lp_solver` returns.

@@ -1,34 +1,39 @@
 """The ``"lp:clarabel"`` backend: one persistent Clarabel interior-point solver per set.
 
-Clarabel solves ``min q'x  s.t.  A x + s = b,  s in K``.  To keep the data well
-scaled the effectors are written as ``u = mid + half * z`` with
-``mid = (u_min + u_max) / 2``, ``half = (u_max - u_min) / 2`` and ``z`` in
-``[-1, 1]``, and the direction is divided by its largest absolute component
-``s_d`` (``d_hat = d / s_d``, ``lam = t / s_d``).  With ``x = (z, t)``::
+Clarabel solves ``min q'x  s.t.  A x + s = b,  s in K``.  The LP is the scaled
+ray LP of :class:`~alloc.rays.lp._common.ScaledRayLP` (``G z - t d_hat = c``,
+``-1 <= z <= 1``, ``t >= 0``; rows of unit size, unit box, unit direction).
+With ``x = (z, t)``::
 
-    [ B diag(half)  -d_hat ]        [ origin - B mid ]   ZeroConeT(k)
-    [ I              0     ] x + s = [ 1              ]   NonnegativeConeT(2 m + 1)
-    [ -I             0     ]        [ 1              ]
-    [ 0             -1     ]        [ 0              ]
+    [ G   -d_hat ]        [ c ]   ZeroConeT(k)
+    [ I    0     ] x + s = [ 1 ]   NonnegativeConeT(2 m + 1)
+    [ -I   0     ]        [ 1 ]
+    [ 0   -1     ]        [ 0 ]
 
-and ``q = (0, ..., 0, -1)``, ``P = 0``.  Every entry of the ``B diag(half)``
-block and of the ``t`` column is stored (explicit zeros kept), so between
-directions only the ``k`` values of the ``t`` column change, through
+and ``q = (0, ..., 0, -1)``, ``P = 0``.  Every entry of the ``G`` block and of
+the ``t`` column is stored (explicit zeros kept), so between directions only
+the ``k`` values of the ``t`` column change, through
 ``DefaultSolver.update(A=(indices, values))`` (a partial update of ``A``'s
 non-zero values; it needs ``presolve_enable = False``).  Interior-point
 methods have no warm start, so ``warm_start`` has no effect here: the
 persistent solver only saves the setup (allocation, symbolic factorisation).
+
+The optimality certificate is ``DefaultSolution.z[:k]``, Clarabel's dual
+variables of the zero-cone (equality) rows; with Clarabel's convention
+(``q + A' z = 0``, ``z`` in the dual cone) they satisfy ``z·d_hat < 0`` here,
+which the common path turns round.
 """
 
 from __future__ import annotations
 
 from types import ModuleType
+from typing import ClassVar
 
 import numpy as np
 
-from ._common import LPRayBackend, RawAnswer, RayProblem
+from ._common import LPRayBackend, RawAnswer, ScaledRayLP
 
-__all__ = ["ClarabelRaySolver", "CLARABEL_TOL"]
+__all__ = ["CLARABEL_TOL", "ClarabelRaySolver"]
 
 #: Tolerances given to Clarabel (tol_gap_abs, tol_gap_rel, tol_feas, tol_infeas_*).
 CLARABEL_TOL: float = 1e-10
@@ -58,23 +63,19 @@ class ClarabelRaySolver(LPRayBackend):
 
     method = "lp:clarabel"
     package = "clarabel"
-    STATUS_MAP = {
+    STATUS_MAP: ClassVar[dict[object, str]] = {
         "Solved": "optimal",
+        "AlmostSolved": "optimal",  # reported only if the common path proves it (and within SOLVER_TOL of its answer)
         "PrimalInfeasible": "infeasible",
         "AlmostPrimalInfeasible": "infeasible",
         "DualInfeasible": "unbounded",
         "AlmostDualInfeasible": "unbounded",
     }
 
-    def _build(self, clarabel: ModuleType, p: RayProblem) -> None:
+    def _build(self, clarabel: ModuleType, p: ScaledRayLP) -> None:
         from scipy import sparse
 
         k, m = p.k, p.m
-        mid = 0.5 * (p.u_min + p.u_max)
-        half = 0.5 * (p.u_max - p.u_min)
-        self._mid = mid
-        self._half = half
-
         # CSC by hand so the pattern (explicit zeros included) is fixed.
         per_col = k + 2
         nnz = m * per_col + k + 1
@@ -83,18 +84,10 @@ class ClarabelRaySolver(LPRayBackend):
         indptr[m + 1] = nnz
         indices = np.empty(nnz, dtype=np.int64)
         data = np.empty(nnz)
-        bh = p.B * half  # (k, m): B diag(half)
-        # Equilibrate: each equality row divided by its size, and (per direction) lam measured
-        # in units that make its column entries at most 1, so Clarabel's absolute tolerances
-        # mean the same for a set of size 1e-6 as for one of size 1e6.
-        c0 = p.origin - p.B @ mid
-        row_size = np.maximum(np.abs(bh).sum(axis=1), np.abs(c0))
-        self._row_weight = 1.0 / np.where(row_size > 0, row_size, 1.0)
-        bh = bh * self._row_weight[:, None]
         for j in range(m):
             a = j * per_col
             indices[a : a + k] = np.arange(k)
-            data[a : a + k] = bh[:, j]
+            data[a : a + k] = p.G[:, j]
             indices[a + k] = k + j
             data[a + k] = 1.0
             indices[a + k + 1] = k + m + j
@@ -106,7 +99,7 @@ class ClarabelRaySolver(LPRayBackend):
         data[a + k] = -1.0
         n_rows = k + 2 * m + 1
         A = sparse.csc_matrix((data, indices, indptr), shape=(n_rows, m + 1))
-        b = np.concatenate([c0 * self._row_weight, np.ones(2 * m), [0.0]])
+        b = np.concatenate([p.c, np.ones(2 * m), [0.0]])
         q = np.zeros(m + 1)
         q[m] = -1.0
         P = sparse.csc_matrix((m + 1, m + 1))
@@ -128,20 +121,18 @@ class ClarabelRaySolver(LPRayBackend):
             raise RuntimeError("clarabel does not allow data updates on the ray LP solver (presolve active?)")
         self._lam_idx = np.arange(a, a + k, dtype=np.int64)
         self._m = m
+        self._k = k
 
-    def _run(self, d: np.ndarray) -> RawAnswer:
-        s = float(np.abs(d).max())
+    def _run(self, d_hat: np.ndarray) -> RawAnswer:
         solver = self._solver
-        column = self._row_weight * (d / s)
-        unit = 1.0 / float(np.abs(column).max())  # lam in units that make its column entries at most 1
-        solver.update(A=(self._lam_idx, -column * unit))
+        solver.update(A=(self._lam_idx, -d_hat))
         try:
             sol = solver.solve()
-        except Exception as exc:  # a panic or numerical failure inside the Rust code
+        except Exception as exc:  # noqa: BLE001 - a panic or numerical failure inside the Rust code
             return RawAnswer("error", f"clarabel raised {type(exc).__name__}: {exc}")
         status = str(sol.status)
-        if status != "Solved":
+        if status not in ("Solved", "AlmostSolved"):
             return RawAnswer(status, status)
         x = np.asarray(sol.x)
         m = self._m
-        return RawAnswer(status, status, self._mid + self._half * x[:m], float(x[m]) * unit / s)
+        return RawAnswer(status, status, x[:m], float(x[m]), np.asarray(sol.z)[: self._k].copy())

@@ -1,18 +1,18 @@
 """The ``"cvxpy:HIGHS"`` and ``"cvxpy:CLARABEL"`` backends: one DPP cvxpy problem per set.
 
-The direction is a ``cvxpy.Parameter(k)``; the problem, in scaled variables
-``u = mid + half * s`` (``mid``, ``half`` the centre and half-width of the
-limits), with the direction divided by its largest component and the
-equality rows equilibrated for Clarabel (row i divided by its size w_i^-1,
-W = I for HiGHS) and lam in units that make its column entries at most 1::
+The problem is the scaled ray LP of :class:`~alloc.rays.lp._common.ScaledRayLP`
+with the scaled direction a ``cvxpy.Parameter(k)``::
 
-    maximise lam  s.t.  W (B diag(half)) s - lam * (W d / max|W d|) == W (origin - B mid),  -1 <= s <= 1,  lam >= 0
+    maximise t  s.t.  G z - t d_hat == c,  -1 <= z <= 1,  t >= 0
 
-is built once in the constructor (it is DPP: ``problem.is_dpp()`` is True), so
+built once in the constructor (it is DPP: ``problem.is_dpp()`` is True), so
 cvxpy compiles it on the first solve and afterwards only re-applies the
-parameter.  Each solve sets ``d.value`` and calls ``problem.solve(solver=...)``
-with ``warm_start`` passed through (HiGHS then starts from the previous
-solution; Clarabel re-uses its solver object and updates its data).
+parameter.  Each solve sets ``d_hat.value`` and calls
+``problem.solve(solver=...)`` with ``warm_start`` passed through (HiGHS then
+starts from the previous solution; Clarabel re-uses its solver object and
+updates its data).  The optimality certificate is the equality constraint's
+``dual_value`` (cvxpy's Lagrange multipliers, one per row; the common path
+accepts either sign).
 """
 
 from __future__ import annotations
@@ -27,13 +27,13 @@ from ._common import (
     HIGHS_FEASIBILITY_TOL,
     LPRayBackend,
     RawAnswer,
-    RayProblem,
+    ScaledRayLP,
     SetData,
     quiet_highs,
     require_package,
 )
 
-__all__ = ["CvxpyRaySolver", "CvxpyHighsRaySolver", "CvxpyClarabelRaySolver"]
+__all__ = ["CvxpyClarabelRaySolver", "CvxpyHighsRaySolver", "CvxpyRaySolver"]
 
 
 class CvxpyRaySolver(LPRayBackend):
@@ -67,11 +67,15 @@ class CvxpyRaySolver(LPRayBackend):
     solver: ClassVar[str] = ""
     solver_pip_name: ClassVar[str] = ""
     solver_options: ClassVar[dict[str, Any]] = {}
-    #: Divide the equality rows by their size and measure lam in units of the set (interior-point solvers).
-    equilibrate: ClassVar[bool] = False
     method: ClassVar[str] = ""
     package = "cvxpy"
-    STATUS_MAP = {"optimal": "optimal", "infeasible": "infeasible", "unbounded": "unbounded"}
+    #: ``optimal_inaccurate`` is reported only if the common path proves the answer (and it is within SOLVER_TOL).
+    STATUS_MAP: ClassVar[dict[object, str]] = {
+        "optimal": "optimal",
+        "optimal_inaccurate": "optimal",
+        "infeasible": "infeasible",
+        "unbounded": "unbounded",
+    }
 
     @classmethod
     def is_available(cls) -> bool:
@@ -82,55 +86,45 @@ class CvxpyRaySolver(LPRayBackend):
             return False
         return cls.solver in cvxpy.installed_solvers()
 
-    def _build(self, cp: ModuleType, p: RayProblem) -> None:
+    def _build(self, cp: ModuleType, p: ScaledRayLP) -> None:
         if self.solver not in cp.installed_solvers():
             raise SolverUnavailableError(
                 f"method {self.method!r} needs cvxpy's {self.solver} solver, which is not installed "
                 f"(cvxpy.installed_solvers() = {cp.installed_solvers()}): pip install {self.solver_pip_name}"
             )
         self._cp = cp
-        # Scaled variables: u = mid + half * s with s in [-1, 1], and the direction divided
-        # by its largest component, so the LP is well scaled whatever the units of u
-        # (rotor inputs omega^2 reach 1e5..1e6).
-        self._mid = (p.u_min + p.u_max) / 2.0
-        self._half = (p.u_max - p.u_min) / 2.0
-        self._s = cp.Variable(p.m, name="s")
-        self._lam = cp.Variable(nonneg=True, name="lam")
-        self._d = cp.Parameter(p.k, name="d")
-        # Equilibrated as in lp:clarabel: equality rows divided by their size, lam in units of the
-        # set's size, so the solvers' absolute tolerances are relative to the set.
-        bh = p.B * self._half
-        c0 = p.origin - p.B @ self._mid
-        row_size = np.maximum(np.abs(bh).sum(axis=1), np.abs(c0))
-        if self.equilibrate:
-            self._row_weight = 1.0 / np.where(row_size > 0, row_size, 1.0)
-        else:  # HiGHS scales internally; its feasibility tolerance is then met on B's own rows
-            self._row_weight = np.ones(p.k)
+        self._z = cp.Variable(p.m, name="z")
+        self._t = cp.Variable(nonneg=True, name="t")
+        self._d = cp.Parameter(p.k, name="d_hat")
         constraints = [
-            (bh * self._row_weight[:, None]) @ self._s - self._lam * self._d == c0 * self._row_weight,
-            self._s >= -1.0,
-            self._s <= 1.0,
+            p.G @ self._z - self._t * self._d == p.c,
+            self._z >= -1.0,
+            self._z <= 1.0,
         ]
-        self._prob = cp.Problem(cp.Maximize(self._lam), constraints)
+        self._rows = constraints[0]
+        self._prob = cp.Problem(cp.Maximize(self._t), constraints)
         if not self._prob.is_dpp():  # pragma: no cover - a guard on cvxpy's behaviour
             raise RuntimeError("the cvxpy ray LP is not DPP; it would be recompiled on every solve")
         self._options = dict(self.solver_options)
 
-    def _run(self, d: np.ndarray) -> RawAnswer:
+    def _run(self, d_hat: np.ndarray) -> RawAnswer:
         cp = self._cp
-        column = self._row_weight * d
-        size = float(np.abs(column).max())  # lam in units that make its column entries at most 1
-        self._d.value = column / size
+        self._d.value = d_hat
         try:
             self._prob.solve(solver=self.solver, warm_start=self.warm_start, **self._options)
         except cp.error.SolverError as exc:
             return RawAnswer("error", f"cvxpy {self.solver}: {exc}")
         status = str(self._prob.status)
-        if status != cp.OPTIMAL:
+        if status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
             return RawAnswer(status, status)
-        s_value, lam = self._s.value, self._lam.value
-        u = None if s_value is None else self._mid + self._half * s_value
-        return RawAnswer(status, status, u, None if lam is None else float(lam) / size)
+        z, t, y = self._z.value, self._t.value, self._rows.dual_value
+        return RawAnswer(
+            status,
+            status,
+            None if z is None else np.asarray(z, dtype=float),
+            None if t is None else float(t),
+            None if y is None else np.asarray(y, dtype=float).reshape(-1),
+        )
 
 
 class CvxpyHighsRaySolver(CvxpyRaySolver):
@@ -169,7 +163,6 @@ class CvxpyClarabelRaySolver(CvxpyRaySolver):
     method = "cvxpy:CLARABEL"
     solver = "CLARABEL"
     solver_pip_name = "clarabel"
-    equilibrate = True
     solver_options: ClassVar[dict[str, Any]] = {
         "tol_gap_abs": 1e-10,
         "tol_gap_rel": 1e-10,

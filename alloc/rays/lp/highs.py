@@ -1,16 +1,18 @@
 """The ``"lp:highs"`` backend: one persistent HiGHS model per set, driven through highspy.
 
-The model has columns ``(u_1..u_m, lam)`` and ``k`` equality rows
-``B u - lam d = origin``; the objective is ``min -lam``.  Only the ``k``
-coefficients of the ``lam`` column change between directions
-(``Highs.changeCoeff``).  Internally the direction is divided by its largest
-absolute component (so the column entries are at most 1 in size) and ``lam``
-is scaled back, so the reported scale is in units of the given direction.
+The model is the scaled ray LP of :class:`~alloc.rays.lp._common.ScaledRayLP`:
+columns ``(z_1..z_m, t)`` with ``-1 <= z <= 1``, ``t >= 0``, and ``k``
+equality rows ``G z - t d_hat = c``; the objective is ``min -t``.  Only the
+``k`` coefficients of the ``t`` column change between directions
+(``Highs.changeCoeff``).  The answer carries HiGHS's row duals
+(``HighsSolution.row_dual``), which the common path checks as the optimality
+certificate (any sign convention is accepted there).
 """
 
 from __future__ import annotations
 
 from types import ModuleType
+from typing import ClassVar
 
 import numpy as np
 
@@ -18,7 +20,7 @@ from ._common import (
     HIGHS_FEASIBILITY_TOL,
     LPRayBackend,
     RawAnswer,
-    RayProblem,
+    ScaledRayLP,
     quiet_highs,
 )
 
@@ -51,9 +53,9 @@ class HighsRaySolver(LPRayBackend):
 
     method = "lp:highs"
     package = "highspy"
-    STATUS_MAP = {"kOptimal": "optimal", "kInfeasible": "infeasible", "kUnbounded": "unbounded"}
+    STATUS_MAP: ClassVar[dict[object, str]] = {"kOptimal": "optimal", "kInfeasible": "infeasible", "kUnbounded": "unbounded"}
 
-    def _build(self, highspy: ModuleType, p: RayProblem) -> None:
+    def _build(self, highspy: ModuleType, p: ScaledRayLP) -> None:
         k, m = p.k, p.m
         h = quiet_highs(highspy)
         h.setOptionValue("primal_feasibility_tolerance", HIGHS_FEASIBILITY_TOL)
@@ -65,19 +67,19 @@ class HighsRaySolver(LPRayBackend):
         cost = np.zeros(m + 1)
         cost[m] = -1.0
         lp.col_cost_ = cost
-        lp.col_lower_ = np.append(p.u_min, 0.0)
-        lp.col_upper_ = np.append(p.u_max, highspy.kHighsInf)
-        lp.row_lower_ = p.origin.copy()
-        lp.row_upper_ = p.origin.copy()
-        # Column-wise B (its non-zeros); the lam column starts empty and is set per direction.
-        col_j, row_i = np.nonzero(p.B.T)  # non-zeros of B sorted by column, then row
+        lp.col_lower_ = np.append(-np.ones(m), 0.0)
+        lp.col_upper_ = np.append(np.ones(m), highspy.kHighsInf)
+        lp.row_lower_ = p.c.copy()
+        lp.row_upper_ = p.c.copy()
+        # Column-wise G (its non-zeros); the t column starts empty and is set per direction.
+        col_j, row_i = np.nonzero(p.G.T)  # non-zeros of G sorted by column, then row
         start = np.zeros(m + 2, dtype=np.int32)
         np.cumsum(np.bincount(col_j, minlength=m), out=start[1 : m + 1])
         start[m + 1] = start[m]
         lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
         lp.a_matrix_.start_ = start
         lp.a_matrix_.index_ = row_i.astype(np.int32)
-        lp.a_matrix_.value_ = p.B[row_i, col_j].copy()
+        lp.a_matrix_.value_ = p.G[row_i, col_j].copy()
         status = h.passModel(lp)
         if status == highspy.HighsStatus.kError:
             raise RuntimeError(f"highspy rejected the ray LP model: {h.modelStatusToString(h.getModelStatus())}")
@@ -88,12 +90,11 @@ class HighsRaySolver(LPRayBackend):
         self._error = highspy.HighsStatus.kError
         self._names: dict[object, str] = {}  # model status -> its name and HiGHS's text, filled on first sight
 
-    def _run(self, d: np.ndarray) -> RawAnswer:
+    def _run(self, d_hat: np.ndarray) -> RawAnswer:
         h = self._h
         m = self._m
-        s = float(np.abs(d).max())
         change = h.changeCoeff
-        for i, value in enumerate((d / -s).tolist()):
+        for i, value in enumerate((-d_hat).tolist()):
             change(i, m, value)
         if not self.warm_start:
             h.clearSolver()
@@ -108,5 +109,5 @@ class HighsRaySolver(LPRayBackend):
         if name == "kOptimal":
             sol = h.getSolution()
             x = np.array(sol.col_value)
-            return RawAnswer(name, message, x[:m], x[m] / s, np.array(sol.row_dual))
+            return RawAnswer(name, message, x[:m], float(x[m]), np.array(sol.row_dual))
         return RawAnswer(name, message)

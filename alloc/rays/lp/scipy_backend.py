@@ -1,19 +1,24 @@
 """The ``"scipy"`` backend: ``scipy.optimize.linprog(method="highs")``, built afresh per direction.
 
-This is the baseline a user would write: variables ``x = (u, lam)``,
-``c = (0, ..., 0, -1)``, ``A_eq = [B, -d]``, ``b_eq = origin`` and bounds
-``u_min <= u <= u_max``, ``lam >= 0``.  ``warm_start`` has no effect.
+The baseline a user would write, on the scaled ray LP of
+:class:`~alloc.rays.lp._common.ScaledRayLP`: variables ``x = (z, t)``,
+objective ``(0, ..., 0, -1)``, ``A_eq = [G, -d_hat]``, ``b_eq = c`` and bounds
+``-1 <= z <= 1``, ``t >= 0``.  The optimality certificate is
+``res.eqlin.marginals`` (HiGHS's row duals as linprog reports them, any sign).
+``warm_start`` has no effect.
 """
 
 from __future__ import annotations
 
 from types import ModuleType
+from typing import ClassVar
 
 import numpy as np
 
-from ._common import HIGHS_FEASIBILITY_TOL, LPRayBackend, RawAnswer, RayProblem
+from ._common import HIGHS_FEASIBILITY_TOL, LPRayBackend, RawAnswer, ScaledRayLP
 
 __all__ = ["ScipyRaySolver"]
+
 
 class ScipyRaySolver(LPRayBackend):
     """Ray LP solver calling ``scipy.optimize.linprog`` once per direction.
@@ -40,25 +45,27 @@ class ScipyRaySolver(LPRayBackend):
     method = "scipy"
     package = "scipy.optimize"
     pip_name = "scipy"
-    STATUS_MAP = {0: "optimal", 2: "infeasible", 3: "unbounded"}
+    STATUS_MAP: ClassVar[dict[object, str]] = {0: "optimal", 2: "infeasible", 3: "unbounded"}
 
-    def _build(self, optimize: ModuleType, p: RayProblem) -> None:
+    def _build(self, optimize: ModuleType, p: ScaledRayLP) -> None:
         self._linprog = optimize.linprog
-        self._c = np.zeros(p.m + 1)
-        self._c[p.m] = -1.0
-        self._bounds = np.column_stack([np.append(p.u_min, 0.0), np.append(p.u_max, np.inf)])
+        self._G = p.G
+        self._b_eq = p.c
+        self._m = p.m
+        self._cost = np.zeros(p.m + 1)
+        self._cost[p.m] = -1.0
+        self._bounds = np.column_stack([np.append(-np.ones(p.m), 0.0), np.append(np.ones(p.m), np.inf)])
         self._options = {
             "primal_feasibility_tolerance": HIGHS_FEASIBILITY_TOL,
             "dual_feasibility_tolerance": HIGHS_FEASIBILITY_TOL,
         }
 
-    def _run(self, d: np.ndarray) -> RawAnswer:
-        p = self._problem
-        s = float(np.abs(d).max())  # lam in units that make its column entries at most 1 (as every backend)
-        A_eq = np.column_stack([p.B, -d / s])
+    def _run(self, d_hat: np.ndarray) -> RawAnswer:
+        m = self._m
+        A_eq = np.column_stack([self._G, -d_hat])
         try:
             res = self._linprog(
-                self._c, A_eq=A_eq, b_eq=p.origin, bounds=self._bounds, method="highs", options=self._options
+                self._cost, A_eq=A_eq, b_eq=self._b_eq, bounds=self._bounds, method="highs", options=self._options
             )
         except (ValueError, RuntimeError) as exc:
             return RawAnswer("error", f"linprog raised {type(exc).__name__}: {exc}")
@@ -66,4 +73,4 @@ class ScipyRaySolver(LPRayBackend):
             return RawAnswer(int(res.status), str(res.message))
         x = np.asarray(res.x)
         dual = None if getattr(res, "eqlin", None) is None else np.asarray(res.eqlin.marginals, dtype=float)
-        return RawAnswer(int(res.status), str(res.message), x[: p.m], float(x[p.m]) / s, dual)
+        return RawAnswer(int(res.status), str(res.message), x[:m], float(x[m]), dual)
