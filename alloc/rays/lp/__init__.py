@@ -5,15 +5,23 @@ direction ``d``, every backend solves::
 
     maximise lam  subject to  B u - lam d = origin,  u_min <= u <= u_max,  lam >= 0
 
-so ``origin + lam d`` is on the boundary of the set.  A backend is built once
-per set (:func:`make_lp_solver`) and called once per direction
-(``solver.solve(d)``); its answer is always re-checked (see
-:func:`alloc.rays.lp._common.check_solution`).
+so ``origin + lam d`` is on the boundary of the set -- always in the one
+equilibrated form of :class:`~alloc.rays.lp._common.ScaledRayLP` (unit box,
+rows of unit size, unit direction, power-of-two scales mapped back exactly),
+whatever the magnitudes.  A backend is built once per set
+(:func:`make_lp_solver`) and called once per direction (``solver.solve(d)``);
+its answer is proved optimal from the solver's duals before it is reported
+(:meth:`~alloc.rays.lp._common.ScaledRayLP.certify`) and re-checked in the
+caller's units (:func:`~alloc.rays.lp._common.check_solution`).
 
-Adding a solver: write one module with a class that has ``method``, a
-classmethod ``is_available()``, ``__init__(ams, *, warm_start=True)`` and
-``solve(direction) -> LPSolution``, then add its record to :data:`alloc.rays.methods.METHODS`.
-Solver packages are imported only when a backend is constructed.
+Adding a solver: write one module with a subclass of
+:class:`~alloc.rays.lp._common.LPRayBackend` that declares ``method``,
+``package`` and ``STATUS_MAP`` and implements ``_build(module, lp)`` (``lp`` a
+``ScaledRayLP``: ``G z - t d_hat = c``, ``-1 <= z <= 1``, ``t >= 0``) and
+``_run(d_hat) -> RawAnswer`` (the scaled point ``z``, ``t`` and the
+multipliers of the k equality rows, any sign), then add its record to
+:data:`alloc.rays.methods.METHODS`.  Solver packages are imported only when a
+backend is constructed.
 """
 
 from __future__ import annotations

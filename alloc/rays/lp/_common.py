@@ -28,13 +28,15 @@ rounding floor).  In order:
 
 1. the solver's own point, if its residual is within :data:`PRIMAL_RTOL` of
    t (plus a few roundings) -- the usual case for the simplex backends;
-2. else the face its duals name (generators with zero reduced cost free, the
-   others at the bound the reduced cost picks), the point moved onto it
-   exactly -- interior-point answers, degenerate faces;
-3. else the vertex its duals name, moved by dual-simplex pivots to the
-   optimal one, in exact vertex arithmetic -- e.g. a simplex answer whose
-   feasibility tolerance (1e-9) exceeds the distance to the boundary, where
-   the solver's point reaches a wrong facet;
+2. else the vertex its duals name, computed directly (one small solve with a
+   refinement step: exact to rounding) and moved by dual-simplex pivots to
+   the optimal one -- interior-point answers,
+   and a simplex answer whose feasibility tolerance (1e-9) exceeds the
+   distance to the boundary, where the solver's point reaches a wrong facet;
+3. else the face its duals name (generators with zero reduced cost free, the
+   others at the bound the reduced cost picks), the solver's point moved onto
+   it exactly -- degenerate faces (parallel or coplanar generators), where a
+   vertex is not unique and the pivots can cycle;
 4. else ``t = 0`` when a dual bound proves ``t <= 0`` and the solver's point is
    the origin (an origin on the boundary, or outside it by rounding).
 
@@ -537,8 +539,8 @@ class ScaledRayLP:
     ) -> Proof:
         """Prove a solver's answer optimal, or the face or vertex its duals name, or say why not.
 
-        The steps are those of the module docstring (solver point, face, vertex
-        with dual-simplex pivots, boundary).
+        The steps are those of the module docstring (solver point, vertex with
+        dual-simplex pivots, face, boundary).
 
         Parameters
         ----------
@@ -575,9 +577,11 @@ class ScaledRayLP:
                 return Proof(z, t_ok, upper, "solver")
         if y is not None and not np.all(np.isfinite(y)):
             y = None
-        proof = None if y is None else self._face(d_hat, z, t, y)
-        if proof is None or proof.why is not None:
-            proof = self._vertex(d_hat, z, y)
+        proof = self._vertex(d_hat, z, y)
+        if proof.why is not None and y is not None:
+            face = self._face(d_hat, z, t, y)
+            if face is not None and face.why is None:
+                proof = face
         if proof.why is not None:
             boundary = self._boundary(d_hat, z, t, y, proof.upper)
             if boundary is not None:
@@ -672,7 +676,9 @@ class ScaledRayLP:
         """The optimal vertex, reached from the one ``y0`` (or, without duals, ``z0``) names."""
         Q, Gr, cr = self._Q, self._Gr, self._cr
         r = self.rank
-        z_anchor = np.clip(np.where(np.isfinite(z0), z0, 0.0), -1.0, 1.0)
+        z_anchor = np.maximum(np.minimum(z0, 1.0), -1.0)
+        if not np.isfinite(_SUM(z_anchor)):
+            z_anchor = np.where(np.isfinite(z_anchor), z_anchor, 0.0)
         if Q is not None:
             dr = Q.T @ d_hat
             off = d_hat - Q @ dr
@@ -704,62 +710,66 @@ class ScaledRayLP:
         order = np.argsort(score, kind="stable")
         n_free = r - 1
         free = order[:n_free]
-        inv = self._inverse(free, dr)
-        if inv is None:
+        vertex = self._inverse(free, dr)
+        if vertex is None:
             free = self._greedy(order, dr)
-            inv = None if free is None else self._inverse(free, dr)
-            if inv is None:
-                return Proof(None, float("nan"), float("nan"), "vertex", why="no vertex: the generators and the direction are dependent")
+            vertex = None if free is None else self._inverse(free, dr)
+            if vertex is None:
+                return Proof(None, math.nan, math.nan, "vertex", why="no vertex: the generators and the direction are dependent")
+        M, inv = vertex
         max_pivots = m + MAX_PIVOTS
         pivots = 0
         best = math.inf  # the lowest dual bound met so far (every vertex's y is a valid one)
-        not_free = np.ones(m, dtype=bool)
+        fixed = ~live  # generators too small to matter keep the solver's value
+        zero_tol = ZERO_REDUCED_COST * colnorm
         while True:
             y = -inv[n_free]  # M^T y = -e_last: y ⟂ G_free and y·dr = 1
             g = y @ Gr
-            not_free[:] = True
-            not_free[free] = False
-            zero = np.abs(g) <= ZERO_REDUCED_COST * float(np.linalg.norm(y)) * colnorm
-            z = np.where(zero | ~live, z_anchor, np.sign(g))
-            rhs = cr - Gr[:, not_free] @ z[not_free]
+            zero = np.abs(g) <= float(np.sqrt(y @ y)) * zero_tol
+            z = np.where(zero | fixed, z_anchor, np.sign(g))
+            z[free] = 0.0
+            rhs = cr - Gr @ z
             sol = inv @ rhs
-            sol += inv @ (rhs - Gr[:, free] @ sol[:n_free] + sol[n_free] * dr)  # one refinement step
+            sol += inv @ (rhs - M @ sol)  # one refinement step
             alpha = sol[:n_free]
             t = float(sol[n_free])
-            best = min(best, float(np.abs(g).sum() - y @ cr))  # f(y) with y·dr = 1
-            excess = np.abs(alpha) - 1.0
-            worst = int(np.argmax(excess)) if n_free else -1
-            if n_free == 0 or excess[worst] <= PIVOT_FLOOR * _EPS:
+            best = min(best, float(_SUM(np.abs(g))) - float(y @ cr))  # f(y) with y·dr = 1
+            if n_free == 0:
+                break
+            excess = np.abs(alpha)
+            worst = int(np.argmax(excess))
+            if excess[worst] - 1.0 <= PIVOT_FLOOR * _EPS:
                 break
             if pivots >= max_pivots:
-                return Proof(None, float("nan"), best, "vertex", pivots, f"no optimal vertex within {max_pivots} pivots")
+                return Proof(None, math.nan, best, "vertex", pivots, f"no optimal vertex within {max_pivots} pivots")
             # Dual-simplex pivot: free generator `worst` goes to the bound it exceeds; y moves along the
             # edge e (e ⟂ the other free generators, e·dr = 0, sign(e·G_worst) = sign(alpha_worst)),
             # which lowers the bound, until a reduced cost changes sign.
             ge = math.copysign(1.0, alpha[worst]) * (inv[worst] @ Gr)
-            blocking = not_free & live & ~zero & (g * ge < 0.0)
+            blocking = live & ~zero & (g * ge < 0.0)
+            blocking[free] = False
             if not blocking.any():
-                return Proof(None, float("nan"), -math.inf, "vertex", pivots, "the dual is unbounded: the origin is outside the set")
+                return Proof(None, math.nan, -math.inf, "vertex", pivots, "the dual is unbounded: the origin is outside the set")
             step = np.full(m, np.inf)
             step[blocking] = -g[blocking] / ge[blocking]
             free = free.copy()
             free[worst] = int(np.argmin(step))
             pivots += 1
-            inv = self._inverse(free, dr)
-            if inv is None:
-                return Proof(None, float("nan"), best, "vertex", pivots, "the vertex matrix became singular")
-        z = z.copy()
-        z[free] = np.clip(alpha, -1.0, 1.0)
+            vertex = self._inverse(free, dr)
+            if vertex is None:
+                return Proof(None, math.nan, best, "vertex", pivots, "the vertex matrix became singular")
+            M, inv = vertex
+        z[free] = np.maximum(np.minimum(alpha, 1.0), -1.0)
         y_full = y if Q is None else Q @ y
         t, upper, why = self._passes(d_hat, z, t, y_full, VERTEX_FLOOR, 0.0)
         if why is not None:
-            return Proof(None, float("nan"), min(best, upper) if math.isfinite(upper) else best, "vertex", pivots,
+            return Proof(None, math.nan, min(best, upper) if math.isfinite(upper) else best, "vertex", pivots,
                          f"the vertex is not proved: {why}")
         return Proof(z, t, upper, "vertex", pivots)
 
-    def _inverse(self, free: np.ndarray, dr: np.ndarray) -> np.ndarray | None:
-        """The inverse of the vertex matrix ``M = [G_free, -dr]``, or None if it is (nearly) singular."""
-        if np.any(~self._live[free]):
+    def _inverse(self, free: np.ndarray, dr: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        """The vertex matrix ``M = [G_free, -dr]`` and its inverse, or None if M is (nearly) singular."""
+        if not self._live[free].all():
             return None
         M = np.empty((self.rank, self.rank))
         M[:, : free.size] = self._Gr[:, free]
@@ -768,9 +778,9 @@ class ScaledRayLP:
             inv = np.linalg.inv(M)
         except np.linalg.LinAlgError:
             return None
-        if not np.abs(M).sum(axis=0).max() * np.abs(inv).sum(axis=0).max() <= VERTEX_COND_MAX:
+        if not float(_MAX(_SUM(np.abs(M), axis=0))) * float(_MAX(_SUM(np.abs(inv), axis=0))) <= VERTEX_COND_MAX:
             return None
-        return inv
+        return M, inv
 
     def _greedy(self, order: np.ndarray, dr: np.ndarray) -> np.ndarray | None:
         """The first ``rank - 1`` generators in ``order`` independent of each other and of ``dr``."""
