@@ -174,7 +174,8 @@ def direct_allocation(ams: AttainableMomentSet, demands: object, *, method: str 
         status = np.full(n, "optimal")
     else:
         scale, u_b, u_o, status = _linear_program(ams, unit, method)
-    scale = np.where(zero, np.inf, scale / power)
+    with np.errstate(over="ignore"):  # a demand of 1e-300 has a λ beyond float64: inf, as for a zero demand
+        scale = np.where(zero, np.inf, scale / power)
     weight = 1.0 / np.maximum(scale, 1.0)
     u = u_o + (u_b - u_o) * weight[:, None]
     ok = status == "optimal"

@@ -286,13 +286,30 @@ def _facet_basis(normal: np.ndarray) -> np.ndarray:
 
 
 def _reduce(G: np.ndarray) -> np.ndarray:
-    """Orthonormal basis (r, rank) of the span of the columns of G."""
+    """Orthonormal basis (r, rank) of the span of the columns of G.
+
+    The rank is the larger of two readings: the singular values of G, and
+    those of G with its rows divided by their largest entries.  Rows in very
+    different units (1e-6 and 1e6) make a full-dimensional set look flat to
+    the first reading alone; the second sees it whole.
+    """
     if G.size == 0:
         return np.zeros((G.shape[0], 0))
     u, s, _ = np.linalg.svd(G, full_matrices=False)
     if s.size == 0 or s[0] == 0.0:
         return np.zeros((G.shape[0], 0))
     rank = int(np.sum(s > RANK_TOL * s[0]))
+    if rank < G.shape[0]:
+        row = np.max(np.abs(G), axis=1)
+        live = row > 0
+        uw, sw, _ = np.linalg.svd(G[live] / row[live, None], full_matrices=False)
+        rank_w = int(np.sum(sw > RANK_TOL * sw[0]))
+        if rank_w > rank:
+            if rank_w == G.shape[0]:
+                return u if u.shape[1] == G.shape[0] else np.linalg.svd(G)[0]
+            span = np.zeros((G.shape[0], rank_w))
+            span[live] = uw[:, :rank_w] * row[live, None]  # back to G's rows: the same span
+            return np.linalg.qr(span)[0]
     return u[:, :rank]
 
 

@@ -112,9 +112,9 @@ METHODS: dict[str, RayMethod] = {
         RayMethod("triangles", "geometric", "the paper's rotated-triangle solver (k = 3)", EXACT_TOL, _three_d_full, geometric.triangles_scale),
         RayMethod("qhull", "geometric", "facets from qhull on the 2^m corners", EXACT_TOL, _full_small, geometric.qhull_scale),
         _lp("lp:highs", "highs", "HighsRaySolver", "one persistent HiGHS model, hot-started"),
-        _lp("lp:clarabel", "clarabel_backend", "ClarabelRaySolver", "one persistent Clarabel solver (interior point)", INTERIOR_POINT_TOL),
+        _lp("lp:clarabel", "clarabel_backend", "ClarabelRaySolver", "one persistent Clarabel solver (interior point)"),
         _lp("cvxpy:HIGHS", "cvxpy_backend", "CvxpyHighsRaySolver", "cvxpy (DPP, compiled once) with HiGHS"),
-        _lp("cvxpy:CLARABEL", "cvxpy_backend", "CvxpyClarabelRaySolver", "cvxpy (DPP, compiled once) with Clarabel", INTERIOR_POINT_TOL),
+        _lp("cvxpy:CLARABEL", "cvxpy_backend", "CvxpyClarabelRaySolver", "cvxpy (DPP, compiled once) with Clarabel"),
         _lp("scipy", "scipy_backend", "ScipyRaySolver", "scipy.optimize.linprog(method='highs'), built per direction"),
     )
 }

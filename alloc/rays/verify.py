@@ -35,6 +35,10 @@ __all__ = ["MethodReport", "VerifyReport", "default_tolerance", "relative_error"
 __all__ += ["EXACT_TOL", "INTERIOR_POINT_TOL"]
 
 
+#: Differences below this fraction of ``size / |d|`` are rounding (see :func:`verify`).
+ROUNDING_FLOOR = 1e-12
+
+
 def default_tolerance(method: str) -> float:
     """Relative agreement expected of ``method`` against an exact reference (from the method table)."""
     return get_method(method).tolerance
@@ -202,7 +206,8 @@ class VerifyReport:
             "disagreements": self.disagreements(),
             "left_out": dict(self.left_out),
             "notes": {
-                "rel_err": "|λ - λ_ref| / max(|λ_ref|, 1e-12 size/|d|), per direction",
+                "rel_err": "|λ - λ_ref| / max(|λ_ref|, 1e-12 size/|d| / tolerance), per direction: a method agrees when "
+                "|λ - λ_ref| <= max(tolerance |λ_ref|, 1e-12 size/|d|), the second term the solvers' rounding near λ = 0",
                 "total_s": "wall time for all directions: LP methods build their model and solve one LP per direction; "
                 "geometric methods make one vectorised call on a fresh set (precomputation included), median of 3",
                 "speedup_vs_scipy": "scipy total_s / method total_s, measured in this run",
@@ -414,7 +419,11 @@ def verify(
             raw[m] = (res.scale, res.status, total, float(np.sum(res.seconds)), res.seconds)
 
     ref_scale = raw[reference][0]
-    floor = 1e-12 * ams.size / np.linalg.norm(d, axis=1)
+    if not np.any(np.isfinite(ref_scale)):
+        raise InputError(f"the reference {reference} solved none of the {d.shape[0]} directions on this set: nothing to compare with")
+    # Below ROUNDING_FLOOR * size / |d| a difference is the solvers' rounding (proved LP answers are exact to about
+    # 1e-14 of it): a method agrees when |λ - λ_ref| <= max(tol |λ_ref|, that floor).
+    rounding = ROUNDING_FLOOR * ams.size / np.linalg.norm(d, axis=1)
     lp_totals = {m: raw[m][2] for m in order if get_method(m).is_lp}
     fastest_lp = min(lp_totals.values()) if lp_totals else float("nan")
     scipy_total = raw["scipy"][2] if "scipy" in raw else float("nan")
@@ -422,12 +431,13 @@ def verify(
     reports = {}
     for m in order:
         scale, status, total, batch, per_call = raw[m]
+        tol = default_tolerance(m) if tolerance is None else float(tolerance)
         reports[m] = MethodReport(
             method=m,
             scale=scale,
             status=np.asarray(status).astype(str),
-            rel_err=relative_error(scale, ref_scale, floor),
-            tolerance=default_tolerance(m) if tolerance is None else float(tolerance),
+            rel_err=relative_error(scale, ref_scale, rounding / tol),
+            tolerance=tol,
             total_s=total,
             batch_s=batch,
             per_call_s=per_call,

@@ -65,12 +65,23 @@ def test_verify_reports_exact_agreement_and_consistent_numbers():
     assert report.disagreements() == []
 
 
-def test_verify_lists_every_disagreeing_direction():
-    """A tolerance below what Clarabel reaches must flag directions, each with both values."""
+def test_verify_lists_every_disagreeing_direction(monkeypatch):
+    """A method off by 1e-6 on every direction is flagged on each, with both values; differences below the
+    rounding floor (1e-12 size/|d|) are not disagreements, whatever the tolerance asked for."""
+    import dataclasses
+
+    from alloc.rays import methods
+
     ams = random_set(3, 6, seed=1)
-    report = verify(ams, n_directions=100, methods=["hrep", "lp:clarabel"], tolerance=1e-15, single_calls=10, repeats=1)
-    bad = [row for row in report.disagreements() if row["method"] == "lp:clarabel"]
-    assert len(bad) == report.methods["lp:clarabel"].over_tol.size > 0
+    tight = verify(ams, n_directions=100, methods=["hrep", "lp:highs"], tolerance=1e-15, single_calls=10, repeats=1)
+    err = np.abs(tight.methods["hrep"].scale - tight.methods["lp:highs"].scale)
+    floor = 1e-12 * ams.size / np.linalg.norm(tight.directions, axis=1)
+    assert np.array_equal(tight.methods["hrep"].over_tol, np.flatnonzero(err > np.maximum(1e-15 * tight.methods["lp:highs"].scale, floor)))
+    good = methods.METHODS["hrep"]
+    monkeypatch.setitem(methods.METHODS, "hrep", dataclasses.replace(good, scale=lambda a, d: good.scale(a, d) * (1 + 1e-6)))
+    report = verify(ams, n_directions=100, methods=["hrep", "lp:highs"], single_calls=10, repeats=1)
+    bad = [row for row in report.disagreements() if row["method"] == "hrep"]
+    assert len(bad) == report.methods["hrep"].over_tol.size == 100
     row = bad[0]
     assert row["scale"] != row["reference_scale"]
     assert row["rel_err"] == pytest.approx(abs(row["scale"] - row["reference_scale"]) / row["reference_scale"])

@@ -65,3 +65,18 @@ def test_an_inertia_no_rigid_body_has_is_refused(tmp_path):
         load_plant(path)
     path.write_text(text.replace("zz = 0.028", "zz = 0.030"))  # the flat-plate limit I1 + I2 = I3 is a rigid body
     assert load_plant(path).inertia_kg_m2[2, 2] == 0.030
+
+
+def test_rows_in_very_different_units_are_not_called_flat():
+    """Rows scaled 1e-6, 1, 1e6 span R^3: hrep agrees with an LP (it had called the set flat and answered 0)."""
+    import alloc
+
+    scales = np.array([[1e-6], [1.0], [1e6]])
+    Bw = np.random.default_rng(10).normal(size=(3, 8)) * scales
+    ams = AttainableMomentSet(Bw, *LIMITS)
+    assert ams.rank == 3 and not ams.is_flat
+    d = alloc.uniform_directions(50, 3, seed=1) * scales.ravel()
+    assert_allclose(boundary_scale(ams, d, method="hrep"), boundary_scale(ams, d, method="lp:highs"), rtol=1e-9)
+    flat = np.random.default_rng(11).normal(size=(2, 8))
+    Bf = np.vstack([flat, flat[0] + flat[1]]) * scales  # a plane, in the same units
+    assert AttainableMomentSet(Bf, *LIMITS).rank == 2

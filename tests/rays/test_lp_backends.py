@@ -18,7 +18,7 @@ CLARABEL_BASED = [m for m in ("lp:clarabel", "cvxpy:CLARABEL") if m in AVAILABLE
 
 
 def rtol_of(method: str) -> float:
-    return 1e-6 if "clarabel" in method.lower() else 1e-9
+    return 1e-9  # every LP answer is proved (duals or the exact vertex), interior point or not
 
 
 def make_set(B, u_min, u_max, origin) -> types.SimpleNamespace:
@@ -117,7 +117,7 @@ def test_backends_agree(shape: tuple[int, int], solvers_cache: dict) -> None:
     for method in HIGHS_BASED:
         np.testing.assert_allclose(scales[method], ref, rtol=1e-9, err_msg=method)
     for method in CLARABEL_BASED:
-        np.testing.assert_allclose(scales[method], ref, rtol=1e-6, err_msg=method)
+        np.testing.assert_allclose(scales[method], ref, rtol=1e-9, err_msg=method)
 
 
 @pytest.mark.parametrize("method", AVAILABLE)
@@ -247,7 +247,7 @@ def test_huge_direction_gives_the_exact_scale(method: str) -> None:
     d = np.array([-0.99672, -1.05242, -0.11729])
     for scale in (1.0, 1e8, 1e-8):
         lam = boundary_scale(ams, d * scale, method=method)
-        np.testing.assert_allclose(lam * scale, boundary_scale(ams, d)[0], rtol=1e-6 if "CLARABEL" in method.upper() else 1e-9,
+        np.testing.assert_allclose(lam * scale, boundary_scale(ams, d)[0], rtol=1e-9,
                                    err_msg=f"{method} at |d| x {scale:g}")
 
 

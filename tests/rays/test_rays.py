@@ -24,7 +24,7 @@ EXACT = ("hrep", "triangles", "qhull", "lp:highs", "cvxpy:HIGHS", "scipy")
 CLARABEL = ("lp:clarabel", "cvxpy:CLARABEL")
 #: Geometric and HiGHS-based methods agree to this relative tolerance; Clarabel (interior point) to the next.
 RTOL_EXACT = 1e-9
-RTOL_CLARABEL = 1e-6
+RTOL_CLARABEL = 1e-9  # proved answers: the same as every LP
 
 
 def methods_for(ams: AttainableMomentSet) -> list[str]:
