@@ -19,6 +19,10 @@ def _counts(counts: object) -> tuple[int, int, int]:
         raise InputError(f"counts must be three integers (n_u, n_v, n_w); got {counts!r}") from None
     if len(n) != 3 or any(c < 2 for c in n) or any(int(c) != c for c in counts):  # type: ignore[union-attr]
         raise InputError(f"counts must be three integers >= 2 (n_u, n_v, n_w); got {counts!r}")
+    from ..runtime.memory import require_memory
+
+    require_memory(f"counts {list(n)} ({n[0] * n[1] * n[2]:,} grid points)", n[0] * n[1] * n[2], 1_000,
+                   advice="ask for fewer points per axis")
     return n  # type: ignore[return-value]
 
 

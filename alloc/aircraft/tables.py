@@ -230,6 +230,10 @@ def build_table(plant: Plant, *, step_deg: float = DEFAULT_STEP_DEG) -> AeroTabl
     n = round(90.0 / step_deg)
     if n < 2 or abs(n * step_deg - 90.0) > 1e-9:
         raise InputError(f"step_deg must divide 90 into at least 2 steps (e.g. 1, 2.5, 5, 10); got {step_deg!r}")
+    from ..runtime.memory import require_memory
+
+    require_memory(f"step_deg {step_deg:g} ({(4 * n + 1) * (2 * n + 1):,} table cells)", (4 * n + 1) * (2 * n + 1), 4_000,
+                   advice="use a coarser step (e.g. 1, 2.5 or 5 degrees)")
     alpha = np.linspace(-180.0, 180.0, 4 * n + 1)
     beta = np.linspace(-90.0, 90.0, 2 * n + 1)
     aa, bb = np.meshgrid(alpha, beta, indexing="ij")

@@ -70,6 +70,7 @@ def run(args: argparse.Namespace) -> int:
     from ..controllability.uncertainty import (
         METRICS,
         analyse_uncertainty,
+        check_samples_size,
         check_uncertain,
     )
     from ..runtime.files import AtomicWriter
@@ -79,6 +80,7 @@ def run(args: argparse.Namespace) -> int:
     req = requirements_from_args(args)
     if args.samples < 1:
         raise AllocError(f"--samples must be a positive number; got {args.samples}")
+    check_samples_size(req, args.samples)  # refused before any stage starts
     if args.executor == "serial" and args.workers not in (None, 1):
         raise AllocError(f"--workers {args.workers} needs --executor process or dask; --executor serial runs one sample at a time")
     writer = AtomicWriter(args.out)

@@ -63,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
     """
     from .._validate import as_directions
     from ..rays.methods import get_method
-    from ..rays.verify import select_methods, verify
+    from ..rays.verify import check_size, select_methods, verify
     from ..runtime.files import AtomicWriter, load_rows
 
     if args.directions < 1:
@@ -78,6 +78,7 @@ def run(args: argparse.Namespace) -> int:
     writer = AtomicWriter(args.out)  # checks the folder before the long run
     n = args.directions if directions is None else directions.shape[0]
     order, _ = select_methods(ams, args.methods, args.reference)  # bad methods are refused before any work
+    check_size(ams, n)  # and a request too large for memory
     n_lp = sum(1 for m in order if get_method(m).is_lp)
     with stage("LP solves", n * n_lp, unit="LP", quiet=args.quiet) as lps:
         report = verify(

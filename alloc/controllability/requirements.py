@@ -114,6 +114,13 @@ class Requirements:
             bad = [c for c in self.channels if not table[c] > 0]
             if bad:
                 raise InputError(f"{name} must be positive; {bad[0]} is {table[bad[0]]}")
+        from ..runtime.memory import require_memory
+
+        n_dirs = self.n_uniform if self.directions == "uniform" else math.prod(self.beta_counts)
+        require_memory(f"{n_dirs:,} query directions", n_dirs, 400, advice="ask for fewer directions (n_beta, n_uniform)")
+        n_points = math.prod(self.velocity_counts) * self.n_phi * self.n_theta
+        require_memory(f"{n_points:,} disturbance points (velocity counts x attitudes)", n_points, 2_000,
+                       advice="ask for fewer velocity or attitude points")
 
     @property
     def beta_counts(self) -> tuple[int, ...]:

@@ -13,6 +13,7 @@ to sample and is refused (:func:`check_uncertain`).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 
@@ -379,6 +380,23 @@ class UncertaintyResult:
         return n, mean, np.sqrt(var / n)
 
 
+def check_samples_size(req: Requirements, n_samples: object) -> None:
+    """Refuse a Monte Carlo run whose margins (samples x directions) would not fit in memory.
+
+    Parameters
+    ----------
+    req : Requirements
+        Gives the number of query directions.
+    n_samples : int
+        Samples asked for; anything but an integer is left to the sampler's check.
+    """
+    if isinstance(n_samples, (int, np.integer)) and not isinstance(n_samples, bool):
+        from ..runtime.memory import require_memory
+
+        n_dirs = req.n_uniform if req.directions == "uniform" else math.prod(req.beta_counts)
+        require_memory(f"{n_samples:,} samples", n_samples, 8 * n_dirs + 2_000, advice="ask for fewer samples")
+
+
 def analyse_uncertainty(
     plant: Plant,
     req: Requirements | None = None,
@@ -424,6 +442,7 @@ def analyse_uncertainty(
     """
     check_uncertain(plant)
     req = Requirements() if req is None else req
+    check_samples_size(req, n_samples)
     samples = sample_parameters(plant, n_samples, seed=seed, sampler=sampler)
     from .rms import query_directions
 

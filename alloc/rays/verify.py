@@ -30,9 +30,24 @@ from . import lp
 from .methods import EXACT_TOL, INTERIOR_POINT_TOL, get_method
 from .solve import ALL_METHODS, available_methods, check_method, solve_rays
 
-__all__ = ["MethodReport", "VerifyReport", "default_tolerance", "relative_error", "select_methods", "verify"]
+__all__ = ["MethodReport", "VerifyReport", "check_size", "default_tolerance", "relative_error", "select_methods", "verify"]
 
 __all__ += ["EXACT_TOL", "INTERIOR_POINT_TOL"]
+
+
+def check_size(ams: AttainableMomentSet, n_directions: object) -> None:
+    """Refuse a verification whose per-direction arrays would not fit in memory (before any stage starts).
+
+    Parameters
+    ----------
+    ams : AttainableMomentSet
+    n_directions : int
+        Directions asked for; anything but an integer is left to the direction check.
+    """
+    from ..runtime.memory import require_memory
+
+    if isinstance(n_directions, (int, np.integer)) and not isinstance(n_directions, bool):
+        require_memory(f"{n_directions:,} directions", n_directions, 64 * (ams.k + ams.m) + 400, advice="ask for fewer directions")
 
 
 #: Differences below this fraction of ``size / |d|`` are rounding (see :func:`verify`).
@@ -398,6 +413,7 @@ def verify(
         raise InputError(f"ams must be an AttainableMomentSet; got {type(ams).__name__}")
     reference = check_method(reference)
     if directions is None:
+        check_size(ams, n_directions)
         d = uniform_directions(n_directions, ams.k, seed=seed)
         used_seed: int | None = seed
     else:
