@@ -1091,6 +1091,15 @@ class LPRayBackend:
     def _run(self, d_hat: np.ndarray) -> RawAnswer:  # pragma: no cover - abstract
         raise NotImplementedError
 
+    def _origin_within_rounding(self) -> np.ndarray | None:
+        """u of the attainable point nearest the origin when the origin is outside by at most rounding, else None (cached)."""
+        cached = getattr(self, "_near_origin", False)
+        if cached is False:
+            u, gap = _nearest_attainable(self._problem)
+            cached = u if 0.0 < gap <= CHECK_RTOL else None
+            self._near_origin = cached
+        return cached
+
     def solve(self, direction: np.ndarray) -> LPSolution:
         """Solve the ray LP for one direction.
 
@@ -1111,6 +1120,12 @@ class LPRayBackend:
         d_hat, s_d = lp.scale_direction(d)
         raw = self._run(d_hat)
         status = self.STATUS_MAP.get(raw.status, "failed")
+        if status == "infeasible":
+            near = self._origin_within_rounding()
+            if near is not None:
+                # The origin lies outside the set by rounding only (the set accepted it, as hrep does): the ray
+                # leaves at once, λ = 0, from the attainable point nearest the origin.
+                return check_solution(p, d, near, 0.0, "optimal", "origin on the boundary to rounding: λ = 0")
         if status != "optimal":
             return failed_solution(p, status, raw.message)
         proof = lp.certify(d_hat, raw.z, raw.t, raw.dual)
@@ -1118,6 +1133,25 @@ class LPRayBackend:
             return failed_solution(p, "check_failed", f"post-solve check failed ({raw.message}): {proof.why}")
         u, lam = lp.to_original(proof.z, proof.t, s_d)
         return check_solution(p, d, u, lam, "optimal", raw.message, upper_bound=proof.upper / s_d)
+
+
+def _nearest_attainable(p: RayProblem) -> tuple[np.ndarray, float]:
+    """The box point u whose B u is nearest the origin (max-norm, one LP) and that distance relative to the set's size."""
+    from scipy.optimize import linprog
+
+    k, m = p.k, p.m
+    scale = p.scale_ref
+    # min s  s.t.  -s <= (B u - origin)_i / scale <= s,  u_min <= u <= u_max
+    c = np.zeros(m + 1)
+    c[-1] = 1.0
+    Bs = p.B / scale
+    o = p.origin / scale
+    A = np.vstack([np.hstack([Bs, -np.ones((k, 1))]), np.hstack([-Bs, -np.ones((k, 1))])])
+    b = np.concatenate([o, -o])
+    res = linprog(c, A_ub=A, b_ub=b, bounds=[*zip(p.u_min, p.u_max), (0, None)], method="highs")
+    if res.status != 0:
+        return np.full(m, np.nan), float("inf")
+    return np.clip(res.x[:m], p.u_min, p.u_max), float(res.x[-1])
 
 
 #: The type :func:`alloc.rays.lp.make_lp_solver` returns.
