@@ -1,0 +1,98 @@
+#!/usr/bin/env bash
+# Mutation testing of alloc's science modules with mutmut (3.x), one module group at a time.
+#
+#   tools/mutation.sh GROUP [MUTANT_PATTERN ...]     e.g.  tools/mutation.sh geometry
+#
+# GROUP is one of: geometry, rays, lp, controllability, allocation, design, failures,
+# uncertainty, aircraft (see the case table below: which files are mutated and which
+# fast tests judge them).  MUTANT_PATTERNs (fnmatch, as mutmut takes them, e.g.
+# 'alloc.geometry.zonotope.x_zonotope_facets*') restrict the run to those mutants.
+# Needs `pip install mutmut` (3.x; not a dependency of alloc, not run in CI: it is slow).
+# Environment: MUTATION_DIR (default /tmp/alloc-mutation), MUTMUT (the mutmut
+# executable), MUTMUT_CHILDREN (parallel mutants, default 2), ALLOC_REPO (the
+# checkout to copy, default this one).
+#
+# The repository is never touched: the sources, tests, data and pyproject.toml are
+# copied to WORKDIR = $MUTATION_DIR/GROUP, a setup.cfg with a
+# [mutmut] section is written there (mutmut reads setup.cfg when pyproject.toml has
+# no [tool.mutmut]), and mutmut runs in that copy.  Results stay in WORKDIR/mutants
+# and a re-run continues where the last one stopped; inspect survivors with
+#   cd WORKDIR && mutmut results          # one line per surviving mutant
+#   cd WORKDIR && mutmut show NAME        # its diff
+# The numpy ray kernel is forced (ALLOC_RAY_KERNEL=numpy): mutmut's trampolines
+# cannot run inside numba-compiled code, so alloc/geometry/_numba_ray.py is not
+# mutated and the [numba] test parameters are deselected; so are the tests of the
+# command line (-k "not command"), which are slow and judge no science.
+set -euo pipefail
+
+group=${1:?usage: tools/mutation.sh GROUP [MUTANT_PATTERN ...]}
+shift
+repo=${ALLOC_REPO:-$(cd "$(dirname "$0")/.." && pwd)}
+work=${MUTATION_DIR:-/tmp/alloc-mutation}/$group
+mutmut=${MUTMUT:-mutmut}
+children=${MUTMUT_CHILDREN:-2}
+
+case $group in
+  geometry)
+    mutate="alloc/geometry/zonotope.py alloc/geometry/ams.py alloc/geometry/hull.py alloc/geometry/triangles.py alloc/geometry/kernels.py"
+    tests="tests/geometry/test_ams.py tests/geometry/test_kernels.py tests/geometry/test_triangles_paper.py tests/geometry/test_mutant_killers.py" ;;
+  rays)
+    mutate="alloc/rays/geometric.py alloc/rays/solve.py"
+    tests="tests/rays/test_rays.py tests/rays/test_mutant_killers.py" ;;
+  lp)
+    mutate="alloc/rays/lp/_common.py"
+    tests="tests/rays/test_lp_backends.py tests/rays/test_mutant_killers.py" ;;
+  controllability)
+    mutate="alloc/controllability/margins.py alloc/controllability/containment.py alloc/controllability/rms.py"
+    tests="tests/controllability/test_containment.py tests/controllability/test_rms.py tests/controllability/test_disturbance_values.py tests/controllability/test_rms_values.py" ;;
+  allocation)
+    mutate="alloc/allocation/direct.py alloc/allocation/pseudo.py alloc/allocation/wls.py alloc/allocation/_core.py alloc/allocation/acai.py"
+    tests="tests/allocation/test_allocation.py tests/allocation/test_allocators.py tests/allocation/test_allocators_reference.py" ;;
+  design)
+    mutate="alloc/controllability/design.py"
+    tests="tests/controllability/test_design.py" ;;
+  failures)
+    mutate="alloc/controllability/failures.py"
+    tests="tests/controllability/test_failures_uncertainty.py" ;;
+  uncertainty)
+    mutate="alloc/controllability/uncertainty.py"
+    tests="tests/controllability/test_uncertainty_effects.py" ;;
+  aircraft)
+    mutate="alloc/aircraft/trim.py alloc/aircraft/rotors.py alloc/aircraft/channels.py alloc/aircraft/frames.py"
+    tests="tests/aircraft/test_aircraft.py tests/controllability/test_disturbance_values.py" ;;
+  *) echo "tools/mutation.sh: unknown group '$group'" >&2; exit 2 ;;
+esac
+
+mkdir -p "$work"
+# a fresh copy of the code and tests (mutmut's own results in $work/mutants are kept, so a re-run resumes)
+for item in alloc tests data pyproject.toml; do
+  rm -rf "${work:?}/$item"
+  cp -r "$repo/$item" "$work/$item"
+done
+existing_tests=""
+for t in $tests; do [ -e "$repo/$t" ] && existing_tests="$existing_tests $t"; done
+{
+  echo "[mutmut]"
+  echo "source_paths = alloc"
+  echo "also_copy = data"
+  echo "only_mutate ="
+  for f in $mutate; do echo "    $f"; done
+  echo "do_not_mutate = alloc/geometry/_numba_ray.py"
+  echo "pytest_add_cli_args_test_selection ="
+  for t in $existing_tests; do echo "    $t"; done
+  echo "pytest_add_cli_args ="
+  echo "    -p"
+  echo "    no:cacheprovider"
+  echo "    -k"
+  echo "    not numba and not command"
+} > "$work/setup.cfg"
+
+cd "$work"
+export ALLOC_RAY_KERNEL=numpy PYTHONDONTWRITEBYTECODE=1
+start=$(date +%s)
+nice -n 10 "$mutmut" run --max-children "$children" "$@" || true
+echo "mutmut run for $group: $(( $(date +%s) - start )) s"
+"$mutmut" export-cicd-stats >/dev/null 2>&1 || true
+[ -f mutants/mutmut-cicd-stats.json ] && cat mutants/mutmut-cicd-stats.json && echo
+echo "survivors (mutmut results):"
+"$mutmut" results
