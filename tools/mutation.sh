@@ -35,13 +35,13 @@ children=${MUTMUT_CHILDREN:-2}
 case $group in
   geometry)
     mutate="alloc/geometry/zonotope.py alloc/geometry/ams.py alloc/geometry/hull.py alloc/geometry/triangles.py alloc/geometry/kernels.py"
-    tests="tests/geometry/test_ams.py tests/geometry/test_kernels.py tests/geometry/test_triangles_paper.py tests/geometry/test_mutant_killers.py" ;;
+    tests="tests/geometry/test_ams.py tests/geometry/test_kernels.py tests/geometry/test_triangles_paper.py tests/geometry/test_geometry_values.py" ;;
   rays)
     mutate="alloc/rays/geometric.py alloc/rays/solve.py"
-    tests="tests/rays/test_rays.py tests/rays/test_mutant_killers.py" ;;
+    tests="tests/rays/test_rays.py tests/rays/test_ray_values.py" ;;
   lp)
     mutate="alloc/rays/lp/_common.py"
-    tests="tests/rays/test_lp_backends.py tests/rays/test_mutant_killers.py" ;;
+    tests="tests/rays/test_lp_backends.py tests/rays/test_ray_values.py" ;;
   controllability)
     mutate="alloc/controllability/margins.py alloc/controllability/containment.py alloc/controllability/rms.py"
     tests="tests/controllability/test_containment.py tests/controllability/test_rms.py tests/controllability/test_disturbance_values.py tests/controllability/test_rms_values.py" ;;
