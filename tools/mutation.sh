@@ -44,7 +44,7 @@ case $group in
     tests="tests/rays/test_lp_backends.py tests/rays/test_ray_values.py" ;;
   controllability)
     mutate="alloc/controllability/margins.py alloc/controllability/containment.py alloc/controllability/rms.py"
-    tests="tests/controllability/test_containment.py tests/controllability/test_rms.py tests/controllability/test_disturbance_values.py tests/controllability/test_rms_values.py" ;;
+    tests="tests/controllability/test_containment.py tests/controllability/test_rms.py tests/controllability/test_disturbance_values.py tests/controllability/test_rms_values.py tests/controllability/test_containment_values.py" ;;
   allocation)
     mutate="alloc/allocation/direct.py alloc/allocation/pseudo.py alloc/allocation/wls.py alloc/allocation/_core.py alloc/allocation/acai.py"
     tests="tests/allocation/test_allocation.py tests/allocation/test_allocators.py tests/allocation/test_allocators_reference.py" ;;

@@ -1,0 +1,129 @@
+"""Support functions, containment scales, margin statistics and their JSON records, by value.
+
+Small sets whose answers can be written down: the cube |x_i| <= 1 (B = I),
+points at known places, a maneuver box of known half-widths.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from alloc import AttainableMomentSet
+from alloc.controllability.containment import (
+    WorstDirection,
+    containment_scale,
+    exact_containment,
+    support_of_box,
+    support_of_points,
+)
+from alloc.controllability.margins import MarginStats, margin_stats_per_row, margins
+from alloc.errors import InputError, ShapeError
+
+CUBE = AttainableMomentSet(np.eye(3), -np.ones(3), np.ones(3))
+
+
+# ------------------------------------------------------------------ support functions
+def test_support_of_points_takes_the_first_maximum_in_any_block_size():
+    """Normals ±e_x, e_y; points (2, 0, 0) (first, the +x maximum), (-1, 3, 0), (2, 0, 0) again: h = (2, 1, 3),
+    arg-max (0, 1, 1) whether the points are scored together or one at a time."""
+    n = np.array([[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+    p = np.array([[2.0, 0.0, 0.0], [-1.0, 3.0, 0.0], [2.0, 0.0, 0.0]])
+    for chunk in (65_536, 3, 1):
+        h, arg = support_of_points(n, p, chunk_elements=chunk)
+        assert np.array_equal(h, [2.0, 1.0, 3.0]) and np.array_equal(arg, [0, 1, 1]), chunk
+
+
+def test_support_of_points_names_its_arguments():
+    with pytest.raises(ShapeError, match=r"^normals "):
+        support_of_points(np.ones(3), np.ones((2, 3)))
+    with pytest.raises(ShapeError, match=r"^points must have shape \(n, 3\)"):
+        support_of_points(np.eye(3), np.ones((2, 2)))
+
+
+def test_support_of_a_box_with_a_zero_half_width():
+    """|x| <= 0, |y| <= 2: h along (1, -1) is 2 with the corner (0, -2); a zero half-width is allowed, a negative
+    one is not."""
+    h, corner = support_of_box(np.array([[1.0, -1.0]]), [0.0, 2.0])
+    assert h[0] == 2.0 and np.array_equal(corner[0], [0.0, -2.0])
+    with pytest.raises(InputError, match=r"^half_widths must be non-negative; half_widths\[1\] is -1.0"):
+        support_of_box(np.array([[1.0, -1.0]]), [0.0, -1.0])
+
+
+# -------------------------------------------------------------------- containment scale
+def test_containment_scale_with_more_facets_than_dimensions():
+    """Four facets in the plane (f = 4, k = 2): s = min b/h over h > 0 = min(2/1, 3/0.5) = 2 at facet 0."""
+    n = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]])
+    s, j = containment_scale(n, [2.0, 3.0, 1.0, 1.0], [1.0, 0.5, 0.0, -1.0])
+    assert s == 2.0 and j == 0
+    with pytest.raises(ShapeError, match=r"^offsets "):
+        containment_scale(n, [2.0, 3.0], [1.0, 0.5, 0.0, -1.0])
+    with pytest.raises(ShapeError, match=r"^support "):
+        containment_scale(n, [2.0, 3.0, 1.0, 1.0], [1.0, 0.5])
+    for bad in (-1.0, math.inf, math.nan):
+        with pytest.raises(InputError, match=r"^support_tol must be a finite number >= 0; got"):
+            containment_scale(n, [2.0, 3.0, 1.0, 1.0], [1.0, 0.5, 0.0, -1.0], support_tol=bad)
+
+
+# ---------------------------------------------------------------------- JSON records
+def test_containment_records_hold_every_value():
+    """Points (0.5, 0, 0) and (0, 0.25, 0) in the cube with the box |x_i| <= 0.1: the disturbance scale is
+    1/0.5 = 2 (facet +x, point 0); the required one 1/(0.5 + 0.1) = 5/3 (facet +x, corner (0.1, ±0.1, ±0.1))."""
+    res = exact_containment(CUBE, [[0.5, 0.0, 0.0], [0.0, 0.25, 0.0]], [0.1, 0.1, 0.1])
+    assert res.disturbance_scale == 2.0 and res.required_scale == pytest.approx(1 / 0.6, rel=1e-15)
+    out = res.to_dict()
+    assert set(out) == {"controllable", "disturbance_scale", "required_scale", "disturbance_binding", "required_binding",
+                        "n_points", "disturbance_points_outside", "outside_indices", "worst_point_index",
+                        "worst_point_violation", "worst_point_scale", "tol", "ams_size"}
+    assert out["controllable"] is True and out["disturbance_scale"] == 2.0 and out["required_scale"] == res.required_scale
+    assert out["disturbance_binding"] == res.disturbance_binding.to_dict()
+    assert out["required_binding"] == res.required_binding.to_dict()
+    assert out["n_points"] == 2 and out["disturbance_points_outside"] == 0 and out["outside_indices"] == []
+    assert out["worst_point_index"] == 0 and out["worst_point_violation"] == -0.5 and out["worst_point_scale"] == 2.0
+    assert out["tol"] == 1e-12 and out["ams_size"] == 3.0
+    b = res.required_binding.to_dict()
+    assert b["scale"] == res.required_scale and b["facet"] == res.required_binding.facet
+    assert b["normal"] == [1.0, 0.0, 0.0] and b["offset"] == 1.0 and b["point_index"] == 0 and b["point"] == [0.5, 0.0, 0.0]
+    assert b["maneuver_corner"][0] == 0.1 and b["support_disturbance"] == 0.5
+    assert b["support_maneuver"] == pytest.approx(0.1) and b["support"] == pytest.approx(0.6)
+    d = res.disturbance_binding.to_dict()
+    assert d["maneuver_corner"] is None and d["support_maneuver"] == 0.0 and d["support"] == 0.5
+
+
+def test_a_point_set_at_the_origin_has_no_disturbance_binding_in_the_record():
+    res = exact_containment(CUBE, [[0.0, 0.0, 0.0]], [0.5, 0.5, 0.5])
+    out = res.to_dict()
+    assert out["disturbance_scale"] is None and out["disturbance_binding"] is None
+    assert out["required_scale"] == 2.0 and out["required_binding"]["support_maneuver"] == 0.5
+
+
+def test_worst_direction_record():
+    w = WorstDirection(np.array([0.6, 0.8]), -0.25, 1.0, 1.5, 2.0, 40, -0.2, 12)
+    out = w.to_dict()
+    assert out == {"direction": [0.6, 0.8], "margin": -0.25, "a_disturbance": 1.0, "a_maneuver": 1.5, "a_required": 2.5,
+                   "a_attainable": 2.0, "n_evaluations": 40, "start_margin": -0.2, "n_starts": 12}
+    assert w.to_dict(channels=("n_z", "p_dot"))["direction"] == {"n_z": 0.6, "p_dot": 0.8}
+    with pytest.raises(ShapeError, match=r"^channels has 1 names; expected 2"):
+        w.to_dict(channels=("n_z",))
+    lost = WorstDirection(np.array([1.0, 0.0]), -math.inf, math.inf, 1.0, 0.0, 1, -math.inf, 1)
+    assert lost.to_dict()["margin"] is None and lost.to_dict()["a_disturbance"] is None
+
+
+# ------------------------------------------------------------------------ margins
+def test_margin_equation_32_and_its_statistics():
+    """m = (a_AMS - a_RMS)/a_AMS; nothing attainable but something required is -inf, nothing either way 0."""
+    m = margins(np.array([2.0, 1.0, 0.0, 0.0]), np.array([1.0, 1.5, 1.0, 0.0]))
+    assert np.array_equal(m, [0.5, -0.5, -np.inf, 0.0])
+    stats = MarginStats.of(np.array([0.5, -0.5, 0.25, 0.0]))
+    assert (stats.n_directions, stats.mean_margin, stats.min_margin, stats.failure_percent, stats.grid_controllable) == (
+        4, 0.0625, -0.5, 25.0, False)
+    lost = MarginStats.of(None)
+    assert lost.n_directions == 0 and math.isnan(lost.mean_margin) and math.isnan(lost.min_margin)
+    assert lost.failure_percent == 100.0 and lost.grid_controllable is False
+    assert MarginStats.of(None, 7).n_directions == 7
+    rows = margin_stats_per_row(np.array([[0.5, -0.5], [0.25, 0.75]]))
+    assert_allclose(rows["mean_margin"], [0.0, 0.5]) and np.array_equal(rows["controllable"], [0.0, 1.0])
+    assert np.array_equal(rows["failure_percent"], [50.0, 0.0]) and np.array_equal(rows["min_margin"], [-0.5, 0.25])
