@@ -191,6 +191,8 @@ def test_ray_problem_copies_to_read_only_float64():
     for arr in (p.B, p.u_min, p.u_max, p.origin):
         assert arr.dtype == np.float64 and not arr.flags.writeable
     assert p.B.flags.c_contiguous
+    fortran = RayProblem(_FakeSet(np.asfortranarray(np.arange(6.0).reshape(2, 3)), np.zeros(3), np.ones(3), np.zeros(2)))
+    assert fortran.B.flags.c_contiguous and np.array_equal(fortran.B, np.arange(6.0).reshape(2, 3))
     with pytest.raises(ValueError):
         p.B[0, 0] = 5.0
 
