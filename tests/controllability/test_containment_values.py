@@ -127,3 +127,44 @@ def test_margin_equation_32_and_its_statistics():
     rows = margin_stats_per_row(np.array([[0.5, -0.5], [0.25, 0.75]]))
     assert_allclose(rows["mean_margin"], [0.0, 0.5]) and np.array_equal(rows["controllable"], [0.0, 1.0])
     assert np.array_equal(rows["failure_percent"], [50.0, 0.0]) and np.array_equal(rows["min_margin"], [-0.5, 0.25])
+
+
+# ------------------------------------------------------- exact containment from a boundary origin
+def test_points_seen_from_an_origin_on_a_facet():
+    """The cube seen from (1, 0, 0), on its +x facet (offset 0).  Point (0.5, 0, 0) leaves through that facet:
+    own scale 0.  (0, 0.5, 0) runs along it and reaches y = 1 at scale 2; (-0.5, 0, 0) reaches x = -1 at 4; the
+    origin itself has scale inf.  No warning is raised on the way (1/0 is masked)."""
+    import warnings
+
+    ams = AttainableMomentSet(np.eye(3), -np.ones(3), np.ones(3), origin=[1.0, 0.0, 0.0])
+    pts = [[0.0, 0.5, 0.0], [-0.5, 0.0, 0.0], [0.0, 0.0, 0.0], [0.5, 0.0, 0.0]]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        res = exact_containment(ams, pts, [0.1, 0.1, 0.1], tol=0.0)
+    assert np.array_equal(res.point_scales, [2.0, 4.0, np.inf, 0.0])
+    assert res.disturbance_scale == 0.0 and res.disturbance_binding.point_index == 3
+    assert res.outside_indices.tolist() == [3] and res.worst_point_index == 3
+    assert res.worst_point_violation == pytest.approx(0.5) and res.tol == 0.0
+    only_inside = exact_containment(ams, pts[:3], [0.1, 0.1, 0.1])
+    assert np.array_equal(only_inside.point_scales, [2.0, 4.0, np.inf])
+
+
+def test_ties_between_points_in_different_blocks_keep_the_first():
+    """Two copies of (0.5, 0, 0) scored one per block (6 facets, 6-element blocks): the binding point is index 0."""
+    res = exact_containment(CUBE, [[0.5, 0.0, 0.0], [0.5, 0.0, 0.0]], [0.1, 0.1, 0.1], chunk_elements=6)
+    assert res.disturbance_binding.point_index == 0 and res.required_binding.point_index == 0
+
+
+def test_a_negative_offset_names_the_worst_facet():
+    from alloc.errors import OriginOutsideError
+
+    n = np.eye(3)
+    with pytest.raises(OriginOutsideError, match=(
+            r"^offsets\[2\] is -2 < 0: the reference point lies outside that facet; expected offsets >= 0 "
+            r"\(reference point inside the set or on its boundary\)$")):
+        containment_scale(n, [1.0, -0.5, -2.0], [1.0, 1.0, 1.0])
+
+
+def test_grid_verdict_counts_a_zero_margin_as_met():
+    stats = MarginStats.of(np.array([0.0, 0.5]))
+    assert stats.grid_controllable is True and stats.failure_percent == 0.0 and stats.min_margin == 0.0

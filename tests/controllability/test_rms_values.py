@@ -166,3 +166,53 @@ def test_report_holds_the_settings_metrics_and_verdicts(rolling):
     assert worst[0]["margin"] == float(rolling.margin[order[0]]) == rolling.min_margin
     assert worst[0]["a_required"] == pytest.approx(worst[0]["a_disturbance"] + worst[0]["a_maneuver"], rel=1e-15)
     assert set(worst[0]["direction"]) == {"n_z", "p_dot", "q_dot", "r_dot"}
+
+
+# ------------------------------------------------------------------------- studies
+def test_direction_study_rows_share_one_disturbance_set_and_use_the_grid():
+    """Each row is the grid of its counts (4 x 4 x 8 = 128, 6 x 6 x 12 = 432 directions) even from a uniform base
+    requirement, all rows on the same disturbance set; the map runs the rows and progress is called per row."""
+    from alloc.controllability.rms import attitude_study, direction_study
+
+    base = REQ.with_(directions="uniform", n_uniform=50)
+    calls = []
+    rows = direction_study(PLANT, base, ((4, 4, 8), (6, 6, 12)), progress=calls.append)
+    assert [c for c, _ in rows] == [(4, 4, 8), (6, 6, 12)] and calls == [1, 1]
+    assert [r.n_directions for _, r in rows] == [128, 432] and all(r.direction_kind == "grid" for _, r in rows)
+    assert rows[0][1].disturbance is rows[1][1].disturbance
+    used = []
+
+    def recording_map(fn, items):
+        used.append(len(items))
+        return [fn(x) for x in items]
+
+    again = direction_study(PLANT, base, ((4, 4, 8),), map=recording_map)
+    assert used == [1] and np.array_equal(again[0][1].margin, rows[0][1].margin)
+    att = attitude_study(PLANT, REQ, (2, 3), map=recording_map)
+    assert used == [1, 2]
+    assert [(r.requirements.n_phi, r.requirements.n_theta) for _, r in att] == [(2, 2), (3, 3)]
+    assert [r.disturbance.points.shape[0] for _, r in att] == [1 + 8 + 8 * 4, 1 + 8 + 8 * 9]
+    calls.clear()
+    attitude_study(PLANT, REQ, (2,), progress=calls.append)
+    assert calls == [1]
+
+
+def test_uniform_scaled_directions_are_the_seeded_uniform_draw_stretched_by_the_scales():
+    from alloc.controllability.rms import uniform_scaled_directions
+    from alloc.geometry.directions import uniform_directions
+
+    s = [2, 17, 17, 2]
+    d = uniform_scaled_directions(s, 100, seed=5)
+    raw = uniform_directions(100, 4, seed=5) * np.array(s, float)
+    assert_allclose(d, raw / np.linalg.norm(raw, axis=1)[:, None], rtol=1e-15)
+    assert_allclose(np.linalg.norm(d, axis=1), 1.0, rtol=1e-15)
+    assert not np.allclose(uniform_scaled_directions(s, 100, seed=6), d)
+
+
+def test_worst_lists_ten_by_default_with_every_part(rolling):
+    worst = rolling.worst()
+    assert len(worst) == 10
+    i = worst[0]["index"]
+    assert worst[0]["a_attainable"] == float(rolling.a_attainable[i])
+    assert worst[0]["a_disturbance"] == float(rolling.a_disturbance[i]) and worst[0]["a_maneuver"] == float(rolling.a_maneuver[i])
+    assert worst[0]["direction"] == dict(zip(rolling.channels, rolling.directions[i].tolist()))
