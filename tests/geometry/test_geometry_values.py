@@ -185,7 +185,7 @@ def test_an_empty_environment_variable_means_auto(monkeypatch):
     assert kernel_backend() == "numpy"
 
 
-@pytest.mark.parametrize("env", ["numpy", "numba"])
+@pytest.mark.parametrize("env", ["numpy", "numba"], ids=["reference-kernel", "compiled-kernel"])
 def test_ray_scale_hrep_passes_the_tolerance_to_either_backend(monkeypatch, env):
     """The same answers as the numpy reference with a non-default facing_tol, whichever backend runs."""
     if env == "numba" and not kernels.numba_available():
