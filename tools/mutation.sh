@@ -10,7 +10,8 @@
 # Needs `pip install mutmut` (3.x; not a dependency of alloc, not run in CI: it is slow).
 # Environment: MUTATION_DIR (default /tmp/alloc-mutation), MUTMUT (the mutmut
 # executable), MUTMUT_CHILDREN (parallel mutants, default 2), ALLOC_REPO (the
-# checkout to copy, default this one).
+# checkout to copy, default this one), MUTATION_TESTS (a space-separated test selection
+# replacing the group's).
 #
 # The repository is never touched: the sources, tests, data and pyproject.toml are
 # copied to WORKDIR = $MUTATION_DIR/GROUP, a setup.cfg with a
@@ -62,6 +63,9 @@ case $group in
     tests="tests/aircraft/test_aircraft.py tests/controllability/test_disturbance_values.py" ;;
   *) echo "tools/mutation.sh: unknown group '$group'" >&2; exit 2 ;;
 esac
+# MUTATION_TESTS replaces the test selection, e.g. to re-check earlier survivors against new tests only
+# (a survivor already survived the rest of the selection).
+tests=${MUTATION_TESTS:-$tests}
 
 mkdir -p "$work"
 # a fresh copy of the code and tests (mutmut's own results in $work/mutants are kept, so a re-run resumes)
