@@ -114,8 +114,13 @@ def test_worst_direction_record():
 
 # ------------------------------------------------------------------------ margins
 def test_margin_equation_32_and_its_statistics():
-    """m = (a_AMS - a_RMS)/a_AMS; nothing attainable but something required is -inf, nothing either way 0."""
-    m = margins(np.array([2.0, 1.0, 0.0, 0.0]), np.array([1.0, 1.5, 1.0, 0.0]))
+    """m = (a_AMS - a_RMS)/a_AMS; nothing attainable but something required is -inf, nothing either way 0
+    (quietly: the 1/0 and 0/0 on the way raise no warning)."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        m = margins(np.array([2.0, 1.0, 0.0, 0.0]), np.array([1.0, 1.5, 1.0, 0.0]))
     assert np.array_equal(m, [0.5, -0.5, -np.inf, 0.0])
     stats = MarginStats.of(np.array([0.5, -0.5, 0.25, 0.0]))
     assert (stats.n_directions, stats.mean_margin, stats.min_margin, stats.failure_percent, stats.grid_controllable) == (

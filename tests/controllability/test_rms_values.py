@@ -216,3 +216,47 @@ def test_worst_lists_ten_by_default_with_every_part(rolling):
     assert worst[0]["a_attainable"] == float(rolling.a_attainable[i])
     assert worst[0]["a_disturbance"] == float(rolling.a_disturbance[i]) and worst[0]["a_maneuver"] == float(rolling.a_maneuver[i])
     assert worst[0]["direction"] == dict(zip(rolling.channels, rolling.directions[i].tolist()))
+
+
+# ------------------------------------------------------------------ analyse and its parts
+def test_an_ellipsoid_envelope_projects_the_corners_onto_it():
+    """Counts (2, 2, 2) on the ellipsoid of semi-axes (8, 8, 3): the corners (±1, ±1, ±1)/√3 times the semi-axes,
+    |V|² = 137/3, so the rolling moment (and ṗ = -89.5067 rad/s² at |V|² = 137) is a third as large."""
+    req = REQ.with_(envelope="ellipsoid")
+    res = analyse(PLANT, req, aero=Coefficient(3, 0.2))
+    v = res.disturbance.trim.v_control
+    assert v.shape == (8, 3)
+    assert_allclose(np.abs(v), np.tile([8.0, 8.0, 3.0], (8, 1)) / math.sqrt(3.0), rtol=1e-15)
+    assert_allclose(res.disturbance.points[1:, 1], -89.50666666666668 / 3.0, rtol=1e-12)
+
+
+def test_analyse_reuses_a_given_disturbance_set_and_applies_the_tilts():
+    """A given disturbance set is used as it is (not recomputed); tilts change the effectiveness matrix; the
+    wall times are reported per stage, each within the call's own duration."""
+    import time
+
+    from alloc.aircraft import effectiveness_matrix
+
+    first = analyse(PLANT, REQ, aero=Coefficient(3, 0.2))
+    again = analyse(PLANT, REQ, disturbance=first.disturbance)
+    assert again.disturbance is first.disturbance and np.array_equal(again.margin, first.margin)
+    assert set(again.seconds) == {"directions", "ams", "a_disturbance", "a_maneuver", "a_attainable"}
+    tilts = np.radians([5.0, 5.0, 5.0, 5.0])
+    t0 = time.perf_counter()
+    tilted = analyse(PLANT, REQ, tilts=tilts, aero=Coefficient(3, 0.2))
+    elapsed = time.perf_counter() - t0
+    assert_allclose(tilted.ams.B, effectiveness_matrix(PLANT, tilts), rtol=1e-15)
+    assert not np.allclose(tilted.ams.B, first.ams.B)
+    assert set(tilted.seconds) == {"trim", "disturbance_points", "hull", "directions", "ams", "a_disturbance",
+                                   "a_maneuver", "a_attainable"}
+    assert all(0.0 <= t <= elapsed for t in tilted.seconds.values())
+    assert set(tilted.disturbance.seconds) == {"trim", "disturbance_points", "hull"}
+
+
+def test_uniform_query_directions_follow_the_requirement_seed():
+    from alloc.controllability.rms import query_directions, uniform_scaled_directions
+
+    req = REQ.with_(directions="uniform", n_uniform=64, seed=9)
+    d = query_directions(req)
+    assert np.array_equal(d, query_directions(req))
+    assert np.array_equal(d, uniform_scaled_directions([req.scales[c] for c in req.channels], 64, 9))
