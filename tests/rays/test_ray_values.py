@@ -72,9 +72,9 @@ def test_a_segment_set_reaches_its_ends():
 # --------------------------------------------------------------------------- qhull
 def test_qhull_snaps_a_boundary_origin_within_rounding_to_the_facet():
     """A set of size 1e7 with its origin inside a facet (generators 0 and 1 free at 0.3, -0.2; the others at the
-    facet's signs): qhull's plane offset is ~2e-11 (rounding, below 1e-13 x size), so λ along the facet's
+    facet's signs): qhull's plane offset is +4.7e-10 (rounding, below 1e-13 x size), so λ along the facet's
     outward normal is exactly 0 as for hrep, and inward it matches hrep."""
-    rng = np.random.default_rng(3)
+    rng = np.random.default_rng(5)
     B = 1e6 * rng.standard_normal((3, 5))
     n = np.cross(B[:, 0], B[:, 1])
     n /= np.linalg.norm(n)
@@ -82,8 +82,12 @@ def test_qhull_snaps_a_boundary_origin_within_rounding_to_the_facet():
     u0[0], u0[1] = 0.3, -0.2
     ams = AttainableMomentSet(B, -np.ones(5), np.ones(5), origin=B @ u0)
     d = np.array([n, n + 0.1 * B[:, 0] / 1e6, -n])
+    from alloc.geometry.hull import qhull_hrep
+
+    _, b = qhull_hrep(ams.B, ams.u_min, ams.u_max, ams.origin)
+    assert 0.0 < np.min(np.abs(b)) < 1e-9  # the premise: a positive rounding offset
     q = boundary_scale(ams, d, method="qhull")
-    assert q[0] == 0.0 and q[1] == 0.0
+    assert q[0] == 0.0 and q[1] == 0.0 and boundary_scale(ams, d[:1])[0] == 0.0
     assert_allclose(q[2], boundary_scale(ams, d[2:])[0], rtol=1e-12)
 
 
