@@ -173,3 +173,26 @@ def test_a_negative_offset_names_the_worst_facet():
 def test_grid_verdict_counts_a_zero_margin_as_met():
     stats = MarginStats.of(np.array([0.0, 0.5]))
     assert stats.grid_controllable is True and stats.failure_percent == 0.0 and stats.min_margin == 0.0
+
+
+def test_outside_tolerance_is_relative_to_the_set_size():
+    """The cube has size 3: a point 1e-12 beyond a facet is inside with the default tol (1e-12 x 3), 1e-11 is not."""
+    res = exact_containment(CUBE, [[1 + 1e-12, 0.0, 0.0], [1 + 1e-11, 0.0, 0.0]], [0.1, 0.1, 0.1])
+    assert res.outside_indices.tolist() == [1]
+
+
+def test_block_size_must_be_a_positive_integer():
+    for bad in (True, 2.5, 0):
+        with pytest.raises(InputError, match=r"^chunk_elements must be a positive integer; got"):
+            support_of_points(np.eye(3), np.ones((2, 3)), chunk_elements=bad)
+
+
+def test_start_spacing_is_the_typical_angle_between_uniform_points():
+    """(area of the unit sphere of R^k / n)^(1/(k-1)), capped at 0.5 rad: 4π/1000 → 0.1121 on S², 2π²/10⁴ → 0.1250
+    on S³; on the circle 2π/100 = 0.0628 and 2π/10 capped to 0.5."""
+    from alloc.controllability.containment import _sphere_spacing
+
+    assert _sphere_spacing(1000, 3) == pytest.approx(math.sqrt(4 * math.pi / 1000), rel=1e-14)
+    assert _sphere_spacing(10_000, 4) == pytest.approx((2 * math.pi**2 / 10_000) ** (1 / 3), rel=1e-14)
+    assert _sphere_spacing(100, 2) == pytest.approx(2 * math.pi / 100, rel=1e-14)
+    assert _sphere_spacing(10, 2) == 0.5

@@ -260,3 +260,10 @@ def test_uniform_query_directions_follow_the_requirement_seed():
     d = query_directions(req)
     assert np.array_equal(d, query_directions(req))
     assert np.array_equal(d, uniform_scaled_directions([req.scales[c] for c in req.channels], 64, 9))
+
+
+def test_worst_keeps_equal_margins_in_direction_order(rolling):
+    """Ties are listed by direction index (a stable sort), so the report does not depend on the sort's internals."""
+    tied = replace(rolling, margin=np.tile([0.0, 1.0], rolling.n_directions // 2))
+    assert [w["index"] for w in tied.worst(12)] == list(range(0, 24, 2))
+    assert rolling.to_dict()["seconds"] == rolling.seconds
