@@ -196,3 +196,10 @@ def test_start_spacing_is_the_typical_angle_between_uniform_points():
     assert _sphere_spacing(10_000, 4) == pytest.approx((2 * math.pi**2 / 10_000) ** (1 / 3), rel=1e-14)
     assert _sphere_spacing(100, 2) == pytest.approx(2 * math.pi / 100, rel=1e-14)
     assert _sphere_spacing(10, 2) == 0.5
+
+
+def test_box_and_scale_checks_name_the_normals():
+    with pytest.raises(ShapeError, match=r"^normals "):
+        support_of_box(np.ones(3), [1.0, 1.0, 1.0])
+    with pytest.raises(ShapeError, match=r"^normals "):
+        containment_scale(np.ones(3), [1.0], [1.0])

@@ -50,9 +50,12 @@ class LiftWhenClimbing:
         return out
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture
 def rolling():
-    """C_l = 0.2: every non-hover point needs ṗ = -89.5067 rad/s²; the trim is level."""
+    """C_l = 0.2: every non-hover point needs ṗ = -89.5067 rad/s²; the trim is level.
+
+    Built for each test (0.05 s), so each test itself calls the code it judges (which mutation testing,
+    mapping tests to the functions they call, relies on)."""
     return analyse(PLANT, REQ, aero=Coefficient(3, 0.2))
 
 
