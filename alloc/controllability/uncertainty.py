@@ -187,6 +187,13 @@ def _shift(position: np.ndarray, offset: np.ndarray) -> np.ndarray:
     return position - offset
 
 
+def _quantiles(x: np.ndarray, q: tuple[float, ...]) -> np.ndarray:
+    """Linear-interpolation quantiles that stay -inf (not NaN) where the lower neighbour is -inf (lost hover)."""
+    with np.errstate(invalid="ignore"):
+        linear = np.quantile(x, q)
+    return np.where(np.isneginf(np.quantile(x, q, method="lower")), -np.inf, linear)
+
+
 def perturbed_plant(plant: Plant, sample: dict[str, np.ndarray]) -> Plant:
     """The plant with one sample's parameters (a CG offset moves every position by its negative)."""
     changes: dict[str, object] = {}
@@ -194,6 +201,12 @@ def perturbed_plant(plant: Plant, sample: dict[str, np.ndarray]) -> Plant:
         if sample["mass_kg"][0] <= 0:
             raise InputError(f"a sampled mass must be positive; got {sample['mass_kg'][0]}")
         changes["mass_kg"] = float(sample["mass_kg"][0])
+    for name in ("inertia_scale", "thrust_coefficient"):
+        if name in sample and not sample[name][0] > 0:
+            raise InputError(f"a sampled {name} must be positive; got {sample[name][0]}")
+    for name in ("torque_coefficient", "aero_scale"):
+        if name in sample and sample[name][0] < 0:
+            raise InputError(f"a sampled {name} must not be negative; got {sample[name][0]}")
     if "inertia_scale" in sample:
         changes["inertia_kg_m2"] = plant.inertia_kg_m2 * float(sample["inertia_scale"][0])
     if "thrust_coefficient" in sample:
@@ -332,7 +345,7 @@ class UncertaintyResult:
             out[name] = {
                 "mean": float(np.mean(x)) if finite.size == x.size else float("-inf"),
                 "mc_standard_error": float(np.std(finite, ddof=1) / np.sqrt(finite.size)) if finite.size > 1 else float("nan"),
-                "quantiles_5_50_95": [float(q) for q in np.quantile(x, [0.05, 0.5, 0.95])],
+                "quantiles_5_50_95": [float(q) for q in _quantiles(x, (0.05, 0.5, 0.95))],
             }
         p = self.probability
         out["directions_with_probability_below_1"] = int(np.count_nonzero(p < 1))

@@ -229,40 +229,16 @@ def test_an_error_that_is_not_a_lost_hover_is_not_swallowed(monkeypatch):
         analyse_uncertainty(_point(QUAD, mass_kg=1.5), REQ, n_samples=1)
 
 
-@pytest.mark.xfail(strict=True, reason="perturbed_plant checks only the mass: a sampled inertia scale <= 0 gives a "
-                   "plant with a negative inertia and margins are computed for it without a word")
 def test_a_non_positive_sampled_inertia_scale_is_an_input_error():
     with pytest.raises(InputError, match=r"a sampled inertia_scale must be positive; got -0.5"):
         analyse_uncertainty(_point(QUAD, inertia_scale=-0.5), REQ, n_samples=1)
 
 
-@pytest.mark.xfail(strict=True, reason="perturbed_plant checks only the mass: a sampled C_T <= 0 is reported as "
-                   "'hover lost' (margins -inf) instead of an error that names the parameter")
 def test_a_non_positive_sampled_thrust_coefficient_is_an_input_error():
     with pytest.raises(InputError, match=r"a sampled thrust_coefficient must be positive; got -0.11"):
         analyse_uncertainty(_point(QUAD, thrust_coefficient=-0.11), REQ, n_samples=1)
 
 
-def test_what_non_physical_samples_do_today(nominal):
-    """Documents the behaviour the two xfail tests above would change: inertia × -0.5 flips and doubles every
-    angular row, and the mirror-symmetric quad4's margins come out as if the inertia were 0.5 I; C_T < 0
-    puts hover outside the set and reads as a lost hover.  Delete this test together with the two xfail marks
-    when :func:`perturbed_plant` validates these parameters."""
-    flipped = analyse_uncertainty(_point(QUAD, inertia_scale=-0.5), REQ, n_samples=1)
-    half = analyse_uncertainty(_point(QUAD, inertia_scale=0.5), REQ, n_samples=1)
-    assert_allclose(_attainable(flipped, nominal)[0], _attainable(half, nominal)[0][_mirror(nominal.directions)], rtol=1e-9)
-    negative = analyse_uncertainty(_point(QUAD, thrust_coefficient=-0.11), REQ, n_samples=1)
-    assert np.all(negative.margins == -np.inf)
-
-
-def _mirror(directions):
-    """Index of -d's angular part with the same n_z: (n_z, -p, -q, -r), for each grid direction."""
-    target = directions * [1, -1, -1, -1]
-    return np.array([int(np.argmin(np.linalg.norm(directions - t, axis=1))) for t in target])
-
-
-@pytest.mark.xfail(strict=True, reason="UncertaintyResult.to_dict interpolates quantiles linearly between -inf "
-                   "samples: -inf + (-inf - -inf) t is NaN, so a metric whose samples lost hover reports null quantiles")
 def test_quantiles_of_lost_samples_are_minus_infinity():
     """Two samples, both hover lost: every margin metric is -inf in both, so are its 5/50/95 % quantiles."""
     res = analyse_uncertainty(_point(QUAD, thrust_coefficient=0.11 * 0.2), REQ, n_samples=2)
