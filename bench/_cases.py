@@ -151,7 +151,7 @@ SETUP_N: tuple[int, ...] = (1, 100)
 def setup_ray_cases() -> list[object]:
     """``pytest.param(k, m, n, method)`` for the benchmarks that build the set in every call, ids like ``k3-m8-n1-qhull``."""
     return [_param("setup", k, m, n, method) for k, m in SHAPES for n in SETUP_N
-            for method in (*geometric_methods(k), "lp:highs")]
+            for method in (*geometric_methods(k), "lp:highs", "scipy")]
 
 
 def allocation_cases() -> list[object]:

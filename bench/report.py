@@ -26,7 +26,7 @@ from pathlib import Path
 BASELINE = "scipy"
 #: n of the LP ray group whose scipy time is the baseline of groups without scipy.
 FALLBACK_N = 1_000
-KIND_ORDER = ("rays", "alloc", "construct")
+KIND_ORDER = ("rays", "rays-setup", "alloc", "construct")
 METHOD_ORDER = (
     "hrep",
     "triangles",

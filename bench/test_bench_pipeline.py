@@ -38,13 +38,15 @@ def test_rms_analysis(benchmark: BenchmarkFixture) -> None:
 
 @pytest.mark.benchmark(group="pipeline-k3-m8-n3456")
 def test_design_cost(benchmark: BenchmarkFixture) -> None:
-    """One design cost J = Σ 1/λ over 3,456 RMS directions (eq. 3) at the plant file's tilts."""
+    """One design cost J = Σ 1/λ over 3,456 RMS vertices (eq. 3), B(p) built anew in every call (two tilts alternate)."""
     problem = DesignProblem(EVTOL)
-    tilts = EVTOL.tilts_rad
-    expected = float(np.sum(problem.a_required / problem.attainable(tilts)))
-    assert problem.cost(tilts) == expected
+    tilts = [EVTOL.tilts_rad, EVTOL.tilts_rad * (1 + 1e-15)]
+    expected = [float(np.sum(problem.a_required / problem.attainable(t))) for t in tilts]
+    assert [problem.cost(t) for t in tilts] == expected
+    calls = iter(range(10**9))
     benchmark.extra_info.update(kind="pipeline", k=3, m=8, n=int(problem.directions.shape[0]), method="design-cost")
-    assert run_benchmark(benchmark, lambda: problem.cost(tilts), None) == expected
+    value = run_benchmark(benchmark, lambda: problem.cost(tilts[next(calls) % 2]), None)
+    assert value in expected
 
 
 @pytest.mark.benchmark(group="pipeline-k4-m8-n9800")
