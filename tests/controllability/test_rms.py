@@ -171,14 +171,28 @@ def test_uniform_directions_and_three_channels():
 
 
 def test_plane_sections_are_in_plane(result):
+    """Each section's directions are unit vectors of its channel pair, and its scales are the full-space ones there:
+    a_AMS by an LP, a_M by the closed form of eq. 29."""
+    from alloc import boundary_scale
+
     secs = plane_sections(result, 90)
     assert len(secs) == 6
+    req = result.requirements
     for sec in secs:
         assert sec["directions"].shape == (90, 2)
+        np.testing.assert_allclose(np.linalg.norm(sec["directions"], axis=1), 1.0, rtol=1e-15)
+        i, j = (result.channels.index(c) for c in sec["pair"])
+        d = np.zeros((90, len(result.channels)))
+        d[:, i], d[:, j] = sec["directions"][:, 0], sec["directions"][:, 1]
+        np.testing.assert_allclose(sec["a_attainable"], boundary_scale(result.ams, d, method="lp:highs"), rtol=1e-9)
+        limits = np.array([req.maneuver[c] for c in result.channels])
+        with np.errstate(divide="ignore"):
+            closed = 1.0 / np.max(np.abs(d) / limits, axis=1)
+        np.testing.assert_allclose(sec["a_maneuver"], closed, rtol=1e-14)
         assert np.all(sec["a_attainable"] > 0)
 
 
-def test_studies_converge_in_their_resolution():
+def test_direction_study_counts_and_more_attitudes_only_shrink_margins():
     req = Requirements(n_phi=4, n_theta=4)
     rows = direction_study(EVTOL, req, ((6, 6, 12), (12, 12, 24)))
     assert [r.n_directions for _, r in rows] == [432, 3456]
