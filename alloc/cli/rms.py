@@ -47,7 +47,9 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     r.add_argument("--directions", choices=("grid", "uniform"), help="n-spherical grid (paper) or uniform on the scaled sphere")
     r.add_argument("--n-uniform", type=int, metavar="N", help="number of uniform directions (default 3456)")
     r.add_argument("--study", choices=("directions", "attitude"), help="run the paper's resolution study instead of one analysis")
-    executor_args(r, default="process", what="study rows")
+    executor_args(r, default="serial", what="study rows",
+                  note=": the largest row takes most of the time, so a pool saves little and its workers run one BLAS "
+                  "thread each; measured here, the directions study 4.3 s serially against 5.2 s on a 2-worker pool")
     output_args(r, "rms-out")
     return r
 
