@@ -187,7 +187,7 @@ def report_text(study: DesignStudy) -> str:
     str
         Lines of text, no trailing newline.
     """
-    from ..controllability.design import objective_definition
+    from ..controllability.design import INFEASIBLE_COST, objective_definition
     from ..controllability.paper import PAPER_DESIGN_TABLE
 
     problem, points = study.problem, study.points
@@ -195,7 +195,7 @@ def report_text(study: DesignStudy) -> str:
     n, n_hull, n_unique = ds.n_vertices, ds.hull_index.size, ds.unique_index.size
 
     def num(v: float, fmt: str) -> str:
-        return "-" if v is None or not np.isfinite(v) or v >= 1e12 else format(v, fmt)
+        return "-" if v is None or not np.isfinite(v) or v >= INFEASIBLE_COST else format(v, fmt)
 
     rows, unique_rows = [], []
     for name in ("initial", "single", "multi"):

@@ -30,6 +30,7 @@ from ..geometry import zonotope as zt
 from ..geometry.ams import origin_offsets
 from ..geometry.facet_updates import facets_for_rays
 from ..runtime.executor import MapLike
+from .containment import _finite_or_none as finite_or_none
 from .containment import exact_containment
 from .design_set import CONDITION_DEFINITIONS, COST_VERTICES, DESIGN_N_BETA, design_rms
 from .margins import MarginStats, hover_scale, margins
@@ -187,7 +188,7 @@ def mirror_symmetric(plant: Plant, bounds_deg: tuple[float, float] = (-10.0, 50.
 
 def _finite_or_none(value: float) -> float | None:
     """A figure for JSON: None where the design has no finite value (hover lost: the optimizer's penalty, or inf/NaN)."""
-    return None if not np.isfinite(value) or value >= INFEASIBLE_COST else float(value)
+    return None if value >= INFEASIBLE_COST else finite_or_none(value)
 
 
 #: Why a design's J is null in a report.
@@ -591,7 +592,7 @@ class DesignProblem:
         return DesignPoint(
             angles_deg=[float(v) for v in np.degrees(tilts)],
             cost=INFEASIBLE_COST if lost else float(np.sum(inverse)),
-            condition_number=self.condition_number(tilts),
+            condition_number=conds[self.condition_definition],
             failure_percent=stats.failure_percent,
             min_margin=stats.min_margin,
             mean_margin=stats.mean_margin,

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -64,9 +65,10 @@ def unique_rows(points: np.ndarray, scales: np.ndarray) -> np.ndarray:
     ndarray of int, shape (u,)
         Sorted indices into ``points``.
     """
+    from ..geometry.zonotope import _first_of_each_row
+
     key = np.round(np.asarray(points, float) / scales, UNIQUE_DECIMALS) + 0.0  # + 0.0 merges -0.0 with 0.0
-    _, first = np.unique(key, axis=0, return_index=True)
-    return np.sort(first)
+    return _first_of_each_row(key)
 
 
 def hull_vertex_rows(points: np.ndarray, scales: np.ndarray) -> np.ndarray:
@@ -154,9 +156,14 @@ class DesignRMS:
         ndarray, shape (n,)
             The ray scale of ``conv(vertices)`` (what a figure of the RMS draws).
         """
+        return self._vertex_hull.ray_scale(directions)
+
+    @cached_property
+    def _vertex_hull(self) -> object:
+        """The :class:`~alloc.geometry.hull.PointHull` of the hull vertices, seen from hover (built on first use)."""
         from ..geometry.hull import PointHull
 
-        return PointHull(self.vertices[self.hull_index], np.zeros(len(self.channels))).ray_scale(directions)
+        return PointHull(self.vertices[self.hull_index], np.zeros(len(self.channels)))
 
     def to_dict(self) -> dict[str, object]:
         """JSON-ready description: source, channels, counts of vertices (all, unique, hull, dropped)."""

@@ -116,7 +116,7 @@ class Requirements:
                 raise InputError(f"{name} must be positive; {bad[0]} is {table[bad[0]]}")
         from ..runtime.memory import require_memory
 
-        n_dirs = self.n_uniform if self.directions == "uniform" else math.prod(self.beta_counts)
+        n_dirs = self.n_directions
         require_memory(f"{n_dirs:,} query directions", n_dirs, 400, advice="ask for fewer directions (n_beta, n_uniform)")
         n_points = math.prod(self.velocity_counts) * self.n_phi * self.n_theta
         require_memory(f"{n_points:,} disturbance points (velocity counts x attitudes)", n_points, 2_000,
@@ -126,6 +126,11 @@ class Requirements:
     def beta_counts(self) -> tuple[int, ...]:
         """The angle counts in use (k - 1 numbers)."""
         return tuple(self.n_beta) if self.n_beta is not None else DEFAULT_N_BETA[len(self.channels)]
+
+    @property
+    def n_directions(self) -> int:
+        """Number of query directions: ``n_uniform``, or the product of the grid's angle counts."""
+        return self.n_uniform if self.directions == "uniform" else math.prod(self.beta_counts)
 
     def with_(self, **changes: object) -> "Requirements":
         """A copy with some fields changed (validated again).

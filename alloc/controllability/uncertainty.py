@@ -13,7 +13,6 @@ to sample and is refused (:func:`check_uncertain`).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 
@@ -406,8 +405,7 @@ def check_samples_size(req: Requirements, n_samples: object) -> None:
     if isinstance(n_samples, (int, np.integer)) and not isinstance(n_samples, bool):
         from ..runtime.memory import require_memory
 
-        n_dirs = req.n_uniform if req.directions == "uniform" else math.prod(req.beta_counts)
-        require_memory(f"{n_samples:,} samples", n_samples, 8 * n_dirs + 2_000, advice="ask for fewer samples")
+        require_memory(f"{n_samples:,} samples", n_samples, 8 * req.n_directions + 2_000, advice="ask for fewer samples")
 
 
 def analyse_uncertainty(
