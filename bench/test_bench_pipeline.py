@@ -16,7 +16,7 @@ from alloc.aircraft.aero import BuildUpModel
 from alloc.aircraft.frames import body_from_control
 from alloc.aircraft.tables import load_table
 from alloc.aircraft.trim import aero_forces_moments, default_aero_model
-from alloc.controllability.design import DesignProblem
+from alloc.controllability.design import EFFECTIVENESS_CACHE, DesignProblem
 from alloc.controllability.margins import margins
 from alloc.controllability.rms import analyse
 from alloc.runtime.data import data_folder
@@ -38,15 +38,24 @@ def test_rms_analysis(benchmark: BenchmarkFixture) -> None:
 
 @pytest.mark.benchmark(group="pipeline-k3-m8-n3456")
 def test_design_cost(benchmark: BenchmarkFixture) -> None:
-    """One design cost J = Σ 1/λ over 3,456 RMS vertices (eq. 3), B(p) built anew in every call (two tilts alternate)."""
+    """One design cost J = Σ 1/λ over 3,456 RMS vertices (eq. 3), B(p) built anew in every call.
+
+    The tilts cycle through more designs than the problem keeps B for
+    (``EFFECTIVENESS_CACHE``), so every call builds B; each J is checked
+    against the λ route (``attainable``, the reference kernel's λ and numpy's
+    sum) to 1e-14 relative: the compiled cost sums ``a_RMS · (1/λ)`` where
+    the reference divides, the only difference.
+    """
     problem = DesignProblem(EVTOL)
-    tilts = [EVTOL.tilts_rad, EVTOL.tilts_rad * (1 + 1e-15)]
-    expected = [float(np.sum(problem.a_required / problem.attainable(t))) for t in tilts]
-    assert [problem.cost(t) for t in tilts] == expected
+    tilts = [EVTOL.tilts_rad * (1 + i * 1e-15) for i in range(2 * EFFECTIVENESS_CACHE)]
+    expected = {i: float(np.sum(problem.a_required / problem.attainable(t))) for i, t in enumerate(tilts[:4])}
+    for i, value in expected.items():
+        assert problem.cost(tilts[i]) == pytest.approx(value, rel=1e-14, abs=0)
     calls = iter(range(10**9))
     benchmark.extra_info.update(kind="pipeline", k=3, m=8, n=int(problem.directions.shape[0]), method="design-cost")
-    value = run_benchmark(benchmark, lambda: problem.cost(tilts[next(calls) % 2]), None)
-    assert value in expected
+    value = run_benchmark(benchmark, lambda: problem.cost(tilts[next(calls) % len(tilts)]), None)
+    last = tilts[(next(calls) - 1) % len(tilts)]
+    assert value == pytest.approx(float(np.sum(problem.a_required / problem.attainable(last))), rel=1e-14, abs=0)
 
 
 @pytest.mark.benchmark(group="pipeline-k4-m8-n9800")

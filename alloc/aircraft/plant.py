@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -24,6 +25,7 @@ from ..runtime.data import builtin_plants, plant_path
 
 __all__ = [
     "Rotor",
+    "RotorArrays",
     "LiftingSurface",
     "Body",
     "Aero",
@@ -141,6 +143,53 @@ class Aero:
 
 
 @dataclass(frozen=True)
+class RotorArrays:
+    """The rotor layout as arrays (one row per rotor), for the effectiveness matrix's inner loop.
+
+    Attributes
+    ----------
+    tilt_axis, thrust_axis : ndarray, shape (n, 3)
+        Unit vectors, body axes: the tilt axis ``k`` and the untilted thrust direction ``v``.
+    tilt_cross_thrust : ndarray, shape (n, 3)
+        ``k × v`` (the Rodrigues rotation's sine term).
+    tilt_along_thrust : ndarray, shape (n, 3)
+        ``k (k · v)`` (the part of ``v`` the rotation keeps).
+    positions_m : ndarray, shape (n, 3)
+        Rotor hubs relative to the CG, body axes [m].
+    spins : ndarray, shape (n,)
+        +1 or -1: the sense of the rotor's reaction torque.
+    """
+
+    tilt_axis: np.ndarray
+    thrust_axis: np.ndarray
+    tilt_cross_thrust: np.ndarray
+    tilt_along_thrust: np.ndarray
+    positions_m: np.ndarray
+    spins: np.ndarray
+
+    @classmethod
+    def of(cls, rotors: tuple[Rotor, ...]) -> RotorArrays:
+        """Stack the rotors' vectors (``k × v`` and ``k (k · v)`` computed as the rotation uses them)."""
+        k = np.array([r.tilt_axis for r in rotors], dtype=float).reshape(-1, 3)
+        v = np.array([r.thrust_axis for r in rotors], dtype=float).reshape(-1, 3)
+        cross = np.stack(
+            [k[:, 1] * v[:, 2] - k[:, 2] * v[:, 1], k[:, 2] * v[:, 0] - k[:, 0] * v[:, 2], k[:, 0] * v[:, 1] - k[:, 1] * v[:, 0]],
+            axis=1,
+        )
+        arrays = cls(
+            tilt_axis=k,
+            thrust_axis=v,
+            tilt_cross_thrust=cross,
+            tilt_along_thrust=k * np.sum(k * v, axis=1, keepdims=True),
+            positions_m=np.array([r.position_m for r in rotors], dtype=float).reshape(-1, 3),
+            spins=np.array([r.spin for r in rotors], dtype=float),
+        )
+        for value in vars(arrays).values():
+            value.setflags(write=False)
+        return arrays
+
+
+@dataclass(frozen=True)
 class Plant:
     """An aircraft: mass properties, rotors and (optionally) its aerodynamic build-up.
 
@@ -201,6 +250,11 @@ class Plant:
     def torque_per_u(self) -> float:
         """Reaction torque per unit ``u = ω^2``: ``C_N ρ D^5 / (4π^2)`` [N m s^2]."""
         return self.torque_coefficient * self.rho_kg_m3 * self.diameter_m**5 / (4 * math.pi**2)
+
+    @cached_property
+    def rotor_arrays(self) -> RotorArrays:
+        """The rotors' geometry as arrays, built once per plant (read-only; see :class:`RotorArrays`)."""
+        return RotorArrays.of(self.rotors)
 
     @property
     def u_min(self) -> np.ndarray:

@@ -12,21 +12,25 @@ I^-1 M`` [rad/s^2].
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
 from .._validate import as_vector
+from ..errors import ShapeError
 from ..geometry.ams import AttainableMomentSet
 from .channels import CHANNELS, check_channels, hover_point, to_channels
 from .plant import Plant
 
 __all__ = [
     "FORCE_MOMENT_ROWS",
+    "TiltEffectiveness",
     "effectiveness_matrix",
     "force_moment_matrix",
     "hover_ams",
     "rotor_forces_moments",
     "thrust_directions",
+    "tilt_effectiveness",
 ]
 
 
@@ -50,10 +54,10 @@ def thrust_directions(plant: Plant, tilts: object = None) -> np.ndarray:
     ndarray, shape (n_rotors, 3)
     """
     t = _tilts(plant, tilts)
-    k = np.array([r.tilt_axis for r in plant.rotors])
-    v = np.array([r.thrust_axis for r in plant.rotors])
+    rotors = plant.rotor_arrays
     c, s = np.cos(t)[:, None], np.sin(t)[:, None]
-    return v * c + _cross(k, v) * s + k * np.sum(k * v, axis=1, keepdims=True) * (1 - c)
+    # v cos t + (k × v) sin t + k (k · v)(1 - cos t)
+    return rotors.thrust_axis * c + rotors.tilt_cross_thrust * s + rotors.tilt_along_thrust * (1 - c)
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -85,9 +89,8 @@ def rotor_forces_moments(plant: Plant, u: object, tilts: object = None) -> tuple
     u = as_vector(u, "u", plant.n_rotors)
     a = thrust_directions(plant, tilts)
     thrust = plant.thrust_per_u * u[:, None] * a  # (n, 3)
-    positions = np.array([r.position_m for r in plant.rotors])
-    spins = np.array([r.spin for r in plant.rotors], dtype=float)
-    moment = np.cross(positions, thrust) - (spins * plant.torque_per_u * u)[:, None] * a
+    rotors = plant.rotor_arrays
+    moment = np.cross(rotors.positions_m, thrust) - (rotors.spins * plant.torque_per_u * u)[:, None] * a
     return thrust.sum(axis=0), moment.sum(axis=0)
 
 
@@ -114,12 +117,81 @@ def effectiveness_matrix(plant: Plant, tilts: object = None, channels: Sequence[
 
 def _per_unit_thrust_moment(plant: Plant, tilts: object) -> tuple[np.ndarray, np.ndarray]:
     """Thrust along -z [N] (shape (n,)) and body moment [N m] (shape (n, 3)) per unit ``u_i``."""
-    a = thrust_directions(plant, tilts)  # (n, 3)
-    positions = np.array([r.position_m for r in plant.rotors])
-    spins = np.array([r.spin for r in plant.rotors], dtype=float)
+    return _per_unit_of_directions(plant, thrust_directions(plant, tilts))
+
+
+def _per_unit_of_directions(plant: Plant, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_per_unit_thrust_moment` for given thrust directions ``a`` (n, 3): linear in ``a``."""
+    rotors = plant.rotor_arrays
     force = plant.thrust_per_u * a  # per unit u, (n, 3)
-    moment = _cross(positions, force) - (spins * plant.torque_per_u)[:, None] * a
+    moment = _cross(rotors.positions_m, force) - (rotors.spins * plant.torque_per_u)[:, None] * a
     return -force[:, 2], moment
+
+
+@dataclass(frozen=True)
+class TiltEffectiveness:
+    """The effectiveness as a function of the tilts alone: ``B(t) = constant + cos_part cos t + sin_part sin t``.
+
+    Rodrigues' rotation makes each thrust direction ``a_i(t_i) = k (k . v) +
+    (v - k (k . v)) cos t_i + (k × v) sin t_i``, and every column of B is a
+    linear map of its rotor's thrust direction (thrust, moment arm, reaction
+    torque, then the mass and inertia), so B(t) is exactly this sum, column by
+    column.  Built once per plant and channel selection, one B costs three
+    products and two sums: what the design optimizer evaluates thousands of
+    times.  Equal to :func:`effectiveness_matrix` (or, with ``unscaled``,
+    :func:`force_moment_matrix`) to rounding: a few ulp of the matrix's
+    largest entry (tested).
+
+    Attributes
+    ----------
+    constant, cos_part, sin_part : ndarray, shape (k, n_rotors)
+        Read-only; in the units of :func:`effectiveness_matrix` (or of
+        :func:`force_moment_matrix`).
+    """
+
+    constant: np.ndarray
+    cos_part: np.ndarray
+    sin_part: np.ndarray
+
+    def __call__(self, tilts: np.ndarray) -> np.ndarray:
+        """B at ``tilts`` [rad], shape (n_rotors,) (finite; validated by shape only): shape (k, n_rotors)."""
+        t = np.asarray(tilts, dtype=float)
+        if t.shape != (self.constant.shape[1],):
+            raise ShapeError(f"tilts must have shape ({self.constant.shape[1]},); got shape {t.shape}")
+        return self.constant + self.cos_part * np.cos(t) + self.sin_part * np.sin(t)
+
+
+def tilt_effectiveness(plant: Plant, channels: Sequence[str] = CHANNELS, *, unscaled: bool = False) -> TiltEffectiveness:
+    """The effectiveness of ``plant`` as a function of its tilts (see :class:`TiltEffectiveness`).
+
+    Parameters
+    ----------
+    plant : Plant
+    channels : sequence of str
+        Rows, any subset of ``("n_z", "p_dot", "q_dot", "r_dot")`` in any order.
+    unscaled : bool
+        False: channel units (:func:`effectiveness_matrix`); True: thrust [N]
+        and moments [N m] (:func:`force_moment_matrix`).
+
+    Returns
+    -------
+    TiltEffectiveness
+    """
+    chosen = check_channels(channels)
+    rotors = plant.rotor_arrays
+
+    def matrix(a: np.ndarray) -> np.ndarray:
+        thrust, moment = _per_unit_of_directions(plant, a)
+        out = _force_moment_rows(thrust, moment, chosen) if unscaled else to_channels(plant, thrust, moment, chosen).T
+        out = np.ascontiguousarray(out)
+        out.flags.writeable = False
+        return out
+
+    return TiltEffectiveness(
+        constant=matrix(rotors.tilt_along_thrust),
+        cos_part=matrix(rotors.thrust_axis - rotors.tilt_along_thrust),
+        sin_part=matrix(rotors.tilt_cross_thrust),
+    )
 
 
 #: The physical generalized force behind each channel: thrust T [N] for ``n_z``, body moments L, M, N [N m] for the rates.
@@ -149,8 +221,13 @@ def force_moment_matrix(plant: Plant, tilts: object = None, channels: Sequence[s
     """
     chosen = check_channels(channels)
     thrust, moment = _per_unit_thrust_moment(plant, tilts)
+    return np.ascontiguousarray(_force_moment_rows(thrust, moment, chosen))
+
+
+def _force_moment_rows(thrust: np.ndarray, moment: np.ndarray, chosen: tuple[str, ...]) -> np.ndarray:
+    """Rows T [N] and L, M, N [N m] of the chosen channels from per-rotor thrust (n,) and moment (n, 3)."""
     rows = {"n_z": thrust, "p_dot": moment[:, 0], "q_dot": moment[:, 1], "r_dot": moment[:, 2]}
-    return np.ascontiguousarray(np.vstack([rows[c] for c in chosen]))
+    return np.vstack([rows[c] for c in chosen])
 
 
 def hover_ams(plant: Plant, tilts: object = None, channels: Sequence[str] = CHANNELS) -> AttainableMomentSet:

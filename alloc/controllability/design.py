@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import time
 import warnings
+from collections import OrderedDict
 from collections.abc import Callable, Sequence
 from contextlib import AbstractContextManager
 from dataclasses import dataclass, field
@@ -24,11 +25,12 @@ from scipy import optimize
 
 from ..aircraft.channels import hover_point
 from ..aircraft.plant import Plant
-from ..aircraft.rotors import effectiveness_matrix, force_moment_matrix
-from ..errors import InputError
+from ..aircraft.rotors import tilt_effectiveness
+from ..errors import InputError, NonFiniteError
 from ..geometry import zonotope as zt
-from ..geometry.ams import origin_offsets
+from ..geometry.ams import ORIGIN_TOL, ZERO_OFFSET_TOL, origin_offsets
 from ..geometry.facet_updates import facets_for_rays
+from ..geometry.kernels import _numba_module, kernel_backend, ray_scale_inverse
 from ..runtime.executor import MapLike
 from .containment import _finite_or_none as finite_or_none
 from .containment import exact_containment
@@ -64,6 +66,8 @@ DEFAULT_CONDITION_LIMIT = 10.0
 SWEEP_STEP_DEG, SINGLE_MAXITER, MULTI_MAXITER = 0.1, 200, 150
 #: Cost of a design whose AMS does not contain hover (no finite margin exists).
 INFEASIBLE_COST = 1e12
+#: B(p) matrices a :class:`DesignProblem` keeps (the most recently built): more than one generation of a search.
+EFFECTIVENESS_CACHE = 512
 
 
 @dataclass(frozen=True)
@@ -374,20 +378,27 @@ class DesignProblem:
         self.a_required = ds.a_required
         pick = ds.hull_index if self.cost_vertices == "hull" else slice(None)
         self._cost_directions = np.ascontiguousarray(self.directions[pick])
-        self._cost_required = self.a_required[pick]
+        self._cost_required = np.ascontiguousarray(self.a_required[pick], dtype=float)
         self._row_scale = 1.0 / ds.scales
-        self._origin = hover_point(self.channels)
+        self._origin = np.ascontiguousarray(hover_point(self.channels), dtype=float)
         self._hull_points = _support_points(ds.disturbance_points)
         self._maneuver = ds.maneuver
         from .failures import failed_limits, failure_combinations
 
         self.failure_cases = failure_combinations(self.plant, 1) if self.failure_objective else []
         self._failure_limits = [failed_limits(self.plant, f) for f in self.failure_cases]
-        self._last_effectiveness: tuple[bytes, np.ndarray] | None = None
+        self._effectiveness_cache: OrderedDict[bytes, np.ndarray] = OrderedDict()
+        self._effectiveness_of = tilt_effectiveness(self.plant, self.channels)
+        self._force_moment_of = tilt_effectiveness(self.plant, self.channels, unscaled=True)
+        self._compiled = kernel_backend() == "numba"
 
     # -------------------------------------------------------------- figures
     def effectiveness(self, tilts: np.ndarray) -> np.ndarray:
-        """B(p) in the problem's channels (the last one is kept, so the cost and the constraint build it once).
+        """B(p) in the problem's channels (the last ``EFFECTIVENESS_CACHE`` are kept, so the cost and the constraint build it once).
+
+        A differential evolution evaluates the constraint for a whole
+        generation before the cost, so the cache holds more than one
+        generation's candidates.
 
         Parameters
         ----------
@@ -397,13 +408,20 @@ class DesignProblem:
         Returns
         -------
         ndarray, shape (k, n_rotors)
-            Channel values per unit ``u = ω²`` (see :func:`~alloc.aircraft.rotors.effectiveness_matrix`).
+            Channel values per unit ``u = ω²``: :func:`~alloc.aircraft.rotors.effectiveness_matrix`
+            to rounding, from :func:`~alloc.aircraft.rotors.tilt_effectiveness`.
         """
         tilts = np.ascontiguousarray(tilts, dtype=float)
         key = tilts.tobytes()
-        if self._last_effectiveness is None or self._last_effectiveness[0] != key:
-            self._last_effectiveness = (key, effectiveness_matrix(self.plant, tilts, self.channels))
-        return self._last_effectiveness[1]
+        cache = self._effectiveness_cache
+        B = cache.get(key)
+        if B is None:
+            B = self._effectiveness_of(tilts)
+            B.flags.writeable = False
+            cache[key] = B
+            if len(cache) > EFFECTIVENESS_CACHE:
+                cache.popitem(last=False)
+        return B
 
     def condition_number(self, tilts: np.ndarray, definition: str | None = None) -> float:
         """A condition number of the design: the constrained one (``condition_definition``) unless ``definition`` names another.
@@ -424,7 +442,7 @@ class DesignProblem:
         """
         definition = self.condition_definition if definition is None else definition
         if definition == "force_moment":
-            return float(np.linalg.cond(force_moment_matrix(self.plant, tilts, self.channels)))
+            return float(np.linalg.cond(self._force_moment_of(tilts)))
         if definition != "scaled":
             raise InputError(f"definition must be one of {', '.join(CONDITION_DEFINITIONS)}; got {definition!r}")
         return float(np.linalg.cond(self._row_scale[:, None] * self.effectiveness(tilts)))
@@ -457,6 +475,14 @@ class DesignProblem:
             deficient or hover is outside the AMS, and 0 where λ is not finite.
         """
         d = self.directions if directions is None else directions
+        facets = self._hover_facets(tilts, limits)
+        if facets is None:
+            return np.zeros(d.shape[0])
+        scale, _ = zt.ray_scale_hrep(*facets, d)
+        return np.where(np.isfinite(scale), scale, 0.0)
+
+    def _hover_facets(self, tilts: np.ndarray, limits: tuple[np.ndarray, np.ndarray] | None) -> tuple[np.ndarray, np.ndarray] | None:
+        """The AMS's facets seen from hover, ``normals @ (x - hover) <= offsets``; None when the AMS is flat or hover is outside."""
         u_min, u_max = (self.plant.u_min, self.plant.u_max) if limits is None else limits
         B = self.effectiveness(tilts)
         G = B * ((u_max - u_min) / 2.0)
@@ -464,16 +490,29 @@ class DesignProblem:
         if sv[-1] <= zt.RANK_TOL * sv[0]:
             # A flat AMS (rank-deficient B) has λ = 0 off its plane, so it cannot cover a
             # full-dimensional RMS: count the design as infeasible, never as infinitely good.
-            return np.zeros(d.shape[0])
+            return None
         centre = B @ ((u_max + u_min) / 2.0)
         # Repeated facets cannot change a ray's exit, so the merge of zonotope_facets is skipped here.
         normals, raw_offsets = facets_for_rays(G, centre - self._origin)
         size = max(float(np.sum(np.linalg.norm(G, axis=0))), float(np.max(np.abs(centre))), 1e-300)
         offsets, outside = origin_offsets(raw_offsets, size)  # the same hover test as AttainableMomentSet
         if outside >= 0:
-            return np.zeros(d.shape[0])
-        scale, _ = zt.ray_scale_hrep(normals, offsets, d)
-        return np.where(np.isfinite(scale), scale, 0.0)
+            return None
+        return normals, offsets
+
+    def _cost_of_facets(self, normals: np.ndarray, offsets: np.ndarray) -> float:
+        """Σ a_RMS / a_AMS over the objective's vertices for the facets ``normals @ (x - hover) <= offsets`` (eq. 3).
+
+        With the compiled kernel and hover strictly inside, the sum is of
+        ``a_RMS · (1/λ)`` from :func:`~alloc.geometry.kernels.ray_scale_inverse`
+        (no facet bookkeeping, no division; equal to the λ route to rounding,
+        tested); otherwise the λ of :func:`~alloc.geometry.zonotope.ray_scale_hrep`.
+        """
+        if self._compiled and offsets.size and float(np.min(offsets)) > 0.0:
+            inverse = ray_scale_inverse(normals, offsets, self._cost_directions, backend="numba")
+            return INFEASIBLE_COST if np.any(inverse <= 0.0) else float(np.sum(self._cost_required * inverse))
+        scale, _ = zt.ray_scale_hrep(normals, offsets, self._cost_directions)
+        return self._sum_inverse_factors(np.where(np.isfinite(scale), scale, 0.0), self._cost_required)
 
     def margin_factors(self, tilts: np.ndarray) -> np.ndarray:
         """Equation 2: λ_i = a_AMS(d_i) / a_RMS(d_i).
@@ -509,7 +548,37 @@ class DesignProblem:
             J [-] over every query vertex (``cost_vertices="query"``) or the RMS
             hull's vertices (``"hull"``); ``INFEASIBLE_COST`` when any has a_AMS <= 0.
         """
-        return self._sum_inverse_factors(self.attainable(tilts, self._cost_directions, limits), self._cost_required)
+        if self._compiled and len(self.channels) in (2, 3):
+            return self._compiled_cost(tilts, limits)
+        facets = self._hover_facets(tilts, limits)
+        return INFEASIBLE_COST if facets is None else self._cost_of_facets(*facets)
+
+    def _compiled_cost(self, tilts: np.ndarray, limits: tuple[np.ndarray, np.ndarray] | None) -> float:
+        """:meth:`nominal_cost` in one compiled call (:func:`alloc.geometry._numba_ray.hover_cost_kernel`), for 2 or 3 channels.
+
+        The same steps as :meth:`_hover_facets` and :meth:`_cost_of_facets`;
+        a facet through hover (λ = 0 possible) falls back to the λ route.
+        """
+        u_min, u_max = (self.plant.u_min, self.plant.u_max) if limits is None else limits
+        B = self.effectiveness(tilts)
+        G = B * ((u_max - u_min) / 2.0)
+        centre = B @ ((u_max + u_min) / 2.0)
+        kernel = _numba_module()
+        k, m = G.shape
+        pairs = m if k == 2 else m * (m - 1) // 2
+        normals, offsets = np.empty((2 * pairs, k)), np.empty(2 * pairs)
+        status, kept, cost = kernel.hover_cost_kernel(
+            G, centre, self._origin, self._cost_directions, self._cost_required,
+            zt.NORMAL_TOL, zt.RANK_TOL, ORIGIN_TOL, ZERO_OFFSET_TOL, normals, offsets, np.empty(self._cost_required.size),
+        )
+        if status == kernel.OK:
+            return float(cost)
+        if status == kernel.TOUCHING:
+            scale, _ = zt.ray_scale_hrep(normals[: 2 * kept], offsets[: 2 * kept], self._cost_directions)
+            return self._sum_inverse_factors(np.where(np.isfinite(scale), scale, 0.0), self._cost_required)
+        if status in (kernel.FLAT, kernel.OUTSIDE, kernel.UNBOUNDED):
+            return INFEASIBLE_COST
+        raise NonFiniteError(f"the design cost at tilts {np.degrees(tilts)} deg met a NaN or infinity")
 
     def failure_costs(self, tilts: np.ndarray) -> np.ndarray:
         """J of every one-rotor-inoperative case, shape (n_rotors,), on the objective's vertex set.
@@ -542,8 +611,7 @@ class DesignProblem:
             if f.flat or not f.hover_possible:
                 costs[i] = INFEASIBLE_COST
                 continue
-            scale, _ = zt.ray_scale_hrep(f.normals, f.offsets, self._cost_directions)
-            costs[i] = self._sum_inverse_factors(np.where(np.isfinite(scale), scale, 0.0), self._cost_required)
+            costs[i] = self._cost_of_facets(f.normals, f.offsets)
         return costs
 
     def cost(self, tilts: np.ndarray) -> float:

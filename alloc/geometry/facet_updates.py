@@ -43,6 +43,7 @@ from .._validate import as_finite_float, as_matrix, as_vector
 from ..errors import BoundsError, InputError, ShapeError
 from . import zonotope as zt
 from .ams import ORIGIN_TOL, ZERO_OFFSET_TOL
+from .kernels import _numba_module, kernel_backend
 
 __all__ = ["facets_for_rays", "FailureFacetTable", "FailedFacets", "failed_facets", "failed_ray_scale"]
 
@@ -114,9 +115,32 @@ def facets_for_rays(G: object, c: object) -> tuple[np.ndarray, np.ndarray]:
         return np.array([[1.0], [-1.0]]), np.array([c[0] + half_width, -c[0] + half_width])
     if m < r - 1:
         raise InputError(f"G has {m} generators; expected at least {r - 1} to span facets of R^{r}")
+    if r in (2, 3) and kernel_backend() == "numba":
+        return _facets_compiled(G, c)
+    return _facets_numpy(G, c)
+
+
+def _facets_numpy(G: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The numpy reference of :func:`facets_for_rays` (validated G (r, m) with m >= r - 1, r >= 2, and c (r,))."""
     normals, _ = _normals_and_subsets(G)
     offsets = normals @ c + np.sum(np.abs(normals @ G), axis=1)
     return normals, offsets
+
+
+def _facets_compiled(G: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_facets_numpy` for r = 2, 3 in one compiled loop (:func:`alloc.geometry._numba_ray.facets_small`).
+
+    The kept subsets and unit normals are the reference's bit for bit, the
+    offsets to a few ulp (the dot products' order differs from OpenBLAS's).
+    """
+    r, m = G.shape
+    n_subsets = m if r == 2 else m * (m - 1) // 2
+    normals = np.empty((2 * n_subsets, r))
+    offsets = np.empty(2 * n_subsets)
+    kept = _numba_module().facets_small(np.ascontiguousarray(G), np.ascontiguousarray(c), zt.NORMAL_TOL, normals, offsets)
+    if kept == 0:
+        _normals_and_subsets(G)  # raises the reference's message for a numerically flat set
+    return normals[: 2 * kept], offsets[: 2 * kept]
 
 
 @dataclass(frozen=True)

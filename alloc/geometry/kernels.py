@@ -61,6 +61,7 @@ __all__ = [
     "kernel_backend",
     "numba_available",
     "ray_scale_fused",
+    "ray_scale_inverse",
     "ray_scale_tiled",
 ]
 
@@ -236,6 +237,72 @@ def ray_scale_fused(
         _check_finite_numpy(N, b, d)  # finds and names the bad value
         raise NonFiniteError("normals, offsets or directions hold a NaN or infinity")  # not reached
     return scale, facet
+
+
+def ray_scale_inverse(
+    normals: object,
+    offsets: object,
+    directions: object,
+    *,
+    backend: str | None = None,
+) -> np.ndarray:
+    """The reciprocal ray scale ``1/λ = max_f (n_f / b_f) . d`` of each row d, for a start point strictly inside.
+
+    What a sum of ``1/λ`` (the design cost J, eq. 3) needs, without the
+    facet of each maximum or the division: the maxima are those of
+    :func:`ray_scale_fused` (the same weights and products), so where the
+    result is positive its reciprocal is ``ray_scale_fused``'s λ to the last
+    bit, and where it is ``<= 0`` the ray is unbounded (λ = inf).
+
+    Parameters
+    ----------
+    normals : array_like, shape (F, r)
+        Facet normals (outward).
+    offsets : array_like, shape (F,)
+        ``normals @ x <= offsets``; every offset must be positive (use
+        :func:`ray_scale_fused` for a start point on the boundary).
+    directions : array_like, shape (n, r)
+        Query directions (need not be unit length).
+    backend : {"auto", "numba", "numpy"}, optional
+        As :func:`ray_scale_fused`; ``"numpy"`` takes the maximum of tiled
+        BLAS products.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        ``1/λ`` per direction, in reciprocal units of each row's length
+        (``-inf`` for every direction when F = 0).
+
+    Raises
+    ------
+    InputError
+        If an offset is ``<= 0``.
+    """
+    N, b, d, _ = _prepare(normals, offsets, directions, 0.0)
+    if np.any(b <= 0.0):
+        bad = int(np.flatnonzero(b <= 0.0)[0])
+        raise InputError(f"offsets must be positive (the rays' start point strictly inside); got {b[bad]} at index {bad}; use ray_scale_fused")
+    if kernel_backend(backend) == "numpy":
+        _check_finite_numpy(N, b, d)
+        return _tiled_maximum(N / b[:, None], d, TILE_ELEMENTS)
+    inverse = np.empty(d.shape[0])
+    if _numba_module().inverse_scale_kernel(N, b, d, inverse) != _numba_module().OK:
+        _check_finite_numpy(N, b, d)  # finds and names the bad value
+        raise NonFiniteError("normals, offsets or directions hold a NaN or infinity")  # not reached
+    return inverse
+
+
+def _tiled_maximum(weights: np.ndarray, d: np.ndarray, tile: int) -> np.ndarray:
+    """``max_f weights_f . d`` per row of d, on tiles of at most ``tile`` products (the tiles of :func:`_tiled`)."""
+    n, n_pos = d.shape[0], weights.shape[0]
+    rows = min(n, max(MIN_TILE_DIRECTIONS, tile // max(n_pos, 1)))
+    cols = min(n_pos, max(1, tile // max(rows, 1)))
+    best = np.full(n, -np.inf)
+    for start in range(0, n, max(rows, 1)):
+        block = np.asfortranarray(d[start : start + rows])
+        for f0 in range(0, n_pos, max(cols, 1)):
+            np.maximum(best[start : start + rows], np.max(block @ weights[f0 : f0 + cols].T, axis=1), out=best[start : start + rows])
+    return best
 
 
 def ray_scale_tiled(
