@@ -603,16 +603,58 @@ class DesignProblem:
 
         limits = self._failure_limits or [failed_limits(self.plant, f) for f in failure_combinations(self.plant, 1)]
         B = self.effectiveness(tilts)
-        table = FailureFacetTable(B, self.plant.u_min, self.plant.u_max, origin=self._origin)
+        changed = [int(np.flatnonzero((lo != self.plant.u_min) | (hi != self.plant.u_max))[0]) for lo, hi in limits]
+        compiled = self._compiled_failure_costs(B, limits, changed)
+        table: FailureFacetTable | None = None
         costs = np.empty(len(limits))
-        for i, (lo, hi) in enumerate(limits):
-            j = int(np.flatnonzero((lo != self.plant.u_min) | (hi != self.plant.u_max))[0])
+        for i, ((lo, hi), j) in enumerate(zip(limits, changed)):
+            if compiled is not None and compiled[i] is not None:
+                costs[i] = compiled[i]
+                continue
+            table = FailureFacetTable(B, self.plant.u_min, self.plant.u_max, origin=self._origin) if table is None else table
             f = table.changed_limits(j, lo[j], hi[j])
             if f.flat or not f.hover_possible:
                 costs[i] = INFEASIBLE_COST
                 continue
             costs[i] = self._cost_of_facets(f.normals, f.offsets)
         return costs
+
+    def _compiled_failure_costs(
+        self, B: np.ndarray, limits: list[tuple[np.ndarray, np.ndarray]], changed: list[int]
+    ) -> list[float | None] | None:
+        """:meth:`failure_costs` of the cases with one effector's input fixed, in one compiled call; None per case left to the λ route.
+
+        Taken for 2 or 3 channels when every case fixes one effector (``u_min
+        = u_max``: off or stuck) and the nominal widths are positive; a case
+        with a facet through hover is left to the λ route.  The same sets and
+        rules as the FailureFacetTable route, equal to it to rounding (tested).
+        """
+        u_min, u_max = self.plant.u_min, self.plant.u_max
+        if not (self._compiled and B.shape[0] in (2, 3) and np.all(u_max > u_min)):
+            return None
+        if any(lo[j] != hi[j] for (lo, hi), j in zip(limits, changed)) or len(set(changed)) != len(changed):
+            return None
+        fixed = (u_max + u_min) / 2.0
+        for (lo, _), j in zip(limits, changed):
+            fixed[j] = lo[j]
+        kernel = _numba_module()
+        m = B.shape[1]
+        status, costs = np.empty(m, dtype=np.int64), np.empty(m)
+        kernel.one_off_costs_kernel(
+            np.ascontiguousarray(B), u_min, u_max, fixed, self._origin, self._cost_directions, self._cost_required,
+            zt.NORMAL_TOL, zt.RANK_TOL, ORIGIN_TOL, ZERO_OFFSET_TOL, status, costs,
+        )
+        if np.any((status == kernel.BAD_FACETS) | (status == kernel.BAD_DIRECTIONS)):
+            raise NonFiniteError(f"the one-rotor-off costs at B = {B.tolist()} met a NaN or infinity")
+        out: list[float | None] = []
+        for j in changed:
+            if status[j] == kernel.OK:
+                out.append(float(costs[j]))
+            elif status[j] == kernel.TOUCHING:
+                out.append(None)
+            else:  # FLAT, OUTSIDE, UNBOUNDED
+                out.append(INFEASIBLE_COST)
+        return out
 
     def cost(self, tilts: np.ndarray) -> float:
         """The objective: J, plus ``failure_weight`` times the worst or mean one-rotor-inoperative J if selected.

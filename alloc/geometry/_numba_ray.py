@@ -663,7 +663,20 @@ def _pairwise_sum(x, start, n):
 
 
 @njit(cache=True, fastmath=False)
-def facets_small(G, c, normal_tol, normals, offsets):
+def _column_lengths(A):
+    """Euclidean length of each column of A (r, m), summed in order as numpy's norm sums a 3-vector."""
+    r, m = A.shape
+    lengths = np.empty(m)
+    for j in range(m):
+        s = 0.0
+        for i in range(r):
+            s += A[i, j] * A[i, j]
+        lengths[j] = np.sqrt(s)
+    return lengths
+
+
+@njit(cache=True, fastmath=False)
+def facets_small(G, c, normal_tol, normals, offsets, members):
     """Facets ``±n_S`` of the zonotope ``c + G s``, ``|s| <= 1``, for r = 2 or 3, without the merge.
 
     Parameters
@@ -680,6 +693,8 @@ def facets_small(G, c, normal_tol, normals, offsets):
         order, rows ``K .. 2K-1`` their negatives.
     offsets : ndarray, shape (2 * C(m, r - 1),)
         Output buffer: ``±n . c + sum_j |n . g_j|``.
+    members : ndarray of intp, shape (2 * C(m, r - 1), 2)
+        Output buffer: the subset of each row (``(a, a)`` for r = 2, ``(a, b)`` for r = 3).
 
     Returns
     -------
@@ -687,12 +702,7 @@ def facets_small(G, c, normal_tol, normals, offsets):
         ``K``, the number of kept subsets (the facets are the first ``2K`` rows).
     """
     r, m = G.shape
-    lengths = np.empty(m)
-    for j in range(m):
-        s = 0.0
-        for i in range(r):
-            s += G[i, j] * G[i, j]
-        lengths[j] = np.sqrt(s)
+    lengths = _column_lengths(G)
     n_subsets = m if r == 2 else m * (m - 1) // 2
     kept = 0
     cross = np.empty(3)
@@ -715,10 +725,14 @@ def facets_small(G, c, normal_tol, normals, offsets):
             if size > limit:
                 for i in range(r):
                     normals[kept, i] = cross[i] / size
+                members[kept, 0] = a
+                members[kept, 1] = b
                 kept += 1
     for q in range(kept):
         for i in range(r):
             normals[kept + q, i] = -normals[q, i]
+        members[kept + q, 0] = members[q, 0]
+        members[kept + q, 1] = members[q, 1]
     # pass 2: offsets, for both signs (|(-n) . g| = |n . g|, (-n) . c = -(n . c) exactly)
     absdots = np.empty(m)
     for q in range(kept):
@@ -781,13 +795,8 @@ def hover_cost_kernel(G, centre, origin, d, weights, normal_tol, rank_tol, origi
     for i in range(r):
         c[i] = centre[i] - origin[i]
         largest = max(largest, abs(centre[i]))
-    kept = facets_small(G, c, normal_tol, normals, offsets)
-    lengths = np.empty(m)
-    for j in range(m):
-        s = 0.0
-        for i in range(r):
-            s += G[i, j] * G[i, j]
-        lengths[j] = np.sqrt(s)
+    kept = facets_small(G, c, normal_tol, normals, offsets, np.empty((normals.shape[0], 2), np.intp))
+    lengths = _column_lengths(G)
     size = max(max(_pairwise_sum(lengths, 0, m), largest), 1e-300)
     F = 2 * kept
     if F == 0:
@@ -812,3 +821,161 @@ def hover_cost_kernel(G, centre, origin, d, weights, normal_tol, rank_tol, origi
             return UNBOUNDED, kept, 0.0
         terms[j] = weights[j] * terms[j]
     return OK, kept, _pairwise_sum(terms, 0, d.shape[0])
+
+
+@njit(cache=True, fastmath=False)
+def one_off_costs_kernel(B, u_min, u_max, fixed, origin, d, weights, normal_tol, rank_tol, origin_tol, zero_tol, status, costs):
+    """The hover cost of each one-effector-off set, r = 2 or 3: effector j's input fixed at ``fixed[j]``, for every j.
+
+    With j fixed its generator vanishes: the facets are the nominal ones whose
+    subset does not contain j, with offsets ``n . (c_j - origin) + sum_{i != j}
+    |n . g_i|`` and the centre ``c_j = c + B_j (fixed_j - mid_j)`` moved
+    (:class:`alloc.geometry.facet_updates.FailureFacetTable`'s construction).
+    Each case is judged as :func:`hover_cost_kernel` judges the nominal set
+    (rank of the remaining generators, hover test and snapping with the
+    failed set's size ``max(sum_{i != j} |B_i| half_i, max |c_j|, 1e-300)``);
+    the products ``n . d`` are computed once per block of directions for all
+    cases, and each case takes the maximum of ``(n . d) / b_j`` over its facets.
+
+    Parameters
+    ----------
+    B : (r, m); u_min, u_max, fixed : (m,); origin : (r,); d : (n, r); weights : (n,)
+        C-contiguous float64; every nominal width ``u_max - u_min`` positive.
+    normal_tol, rank_tol, origin_tol, zero_tol : float
+        As in :func:`hover_cost_kernel`.
+    status : ndarray of int64, shape (m,); costs : ndarray, shape (m,)
+        Outputs: per effector ``OK`` (then ``costs[j]`` is the sum), ``FLAT``,
+        ``OUTSIDE``, ``TOUCHING`` (a facet through ``origin``: the caller takes
+        the λ route) or ``UNBOUNDED``; ``BAD_FACETS`` / ``BAD_DIRECTIONS`` on a
+        NaN or infinity.
+    """
+    r, m = B.shape
+    n = d.shape[0]
+    half = np.empty(m)
+    mid = np.empty(m)
+    G = np.empty((r, m))
+    centre = np.zeros(r)
+    for j in range(m):
+        half[j] = (u_max[j] - u_min[j]) / 2.0
+        mid[j] = (u_max[j] + u_min[j]) / 2.0
+        for i in range(r):
+            G[i, j] = B[i, j] * half[j]
+    for i in range(r):
+        s = B[i, 0] * mid[0]
+        for j in range(1, m):
+            s = _fma(B[i, j], mid[j], s)
+        centre[i] = s
+    pairs = m if r == 2 else m * (m - 1) // 2
+    normals = np.empty((2 * pairs, r))
+    nominal_offsets = np.empty(2 * pairs)
+    members = np.empty((2 * pairs, 2), np.intp)
+    c = np.empty(r)
+    for i in range(r):
+        c[i] = centre[i] - origin[i]
+    F = 2 * facets_small(G, c, normal_tol, normals, nominal_offsets, members)
+    absdot = np.empty((F, m))  # |n_q . g_i|
+    for q in range(F):
+        for i in range(m):
+            s = normals[q, 0] * G[0, i]
+            for kk in range(1, r):
+                s = _fma(normals[q, kk], G[kk, i], s)
+            absdot[q, i] = abs(s)
+    column_length = _column_lengths(B)
+    # per case: which rows remain and their reciprocal offsets (0 for a row that does not remain)
+    inverse_offset = np.zeros((m, F))
+    rest = np.empty(m)
+    remaining = np.empty((r, m - 1))
+    spread = np.empty(m)
+    for j in range(m):
+        status[j] = OK
+        costs[j] = 0.0
+        col = 0
+        for i in range(m):
+            if i != j:
+                for kk in range(r):
+                    remaining[kk, col] = G[kk, i]
+                col += 1
+        if m - 1 < r - 1 or F == 0:
+            status[j] = FLAT
+            continue
+        sv = np.linalg.svd(remaining)[1]
+        if sv.size < r or not sv[r - 1] > rank_tol * sv[0]:
+            status[j] = FLAT
+            continue
+        shifted = np.empty(r)
+        largest = 0.0
+        for kk in range(r):
+            shift = B[kk, j] * (fixed[j] - mid[j])
+            shifted[kk] = c[kk] + shift
+            largest = max(largest, abs(centre[kk] + shift))
+        for i in range(m):
+            rest[i] = 0.0 if i == j else column_length[i] * half[i]
+        size = max(max(_pairwise_sum(rest, 0, m), largest), 1e-300)
+        worst = np.inf
+        touching = False
+        for q in range(F):
+            if members[q, 0] == j or members[q, 1] == j:
+                continue
+            s = normals[q, 0] * shifted[0]
+            for kk in range(1, r):
+                s = _fma(normals[q, kk], shifted[kk], s)
+            for i in range(m):
+                spread[i] = 0.0 if i == j else absdot[q, i]
+            b = s + _pairwise_sum(spread, 0, m)
+            if b - b != 0.0:
+                status[j] = BAD_FACETS
+                break
+            worst = min(worst, b)
+            if b <= zero_tol * size:
+                touching = True
+            else:
+                inverse_offset[j, q] = 1.0 / b
+        if status[j] != OK:
+            continue
+        if worst < -origin_tol * size:
+            status[j] = OUTSIDE
+        elif touching:
+            status[j] = TOUCHING
+    # the scores n_q . d once per block, then each case's maximum of (n_q . d) / b_qj
+    X = np.empty((r, BLOCK))
+    dots = np.empty((F, BLOCK))
+    best = np.empty(BLOCK)
+    group = np.empty(BLOCK, np.intp)
+    terms = np.empty((m, n))
+    for start in range(0, n, BLOCK):
+        nb = min(BLOCK, n - start)
+        if not _load_block(d, start, nb, X, best, group):
+            for j in range(m):
+                status[j] = BAD_DIRECTIONS
+            return
+        for q in range(F):
+            n0, n1 = normals[q, 0], normals[q, 1]
+            if r == 3:
+                n2 = normals[q, 2]
+                for jj in range(nb):
+                    dots[q, jj] = _fma(X[2, jj], n2, _fma(X[1, jj], n1, X[0, jj] * n0))
+            else:
+                for jj in range(nb):
+                    dots[q, jj] = _fma(X[1, jj], n1, X[0, jj] * n0)
+        for j in range(m):
+            if status[j] != OK:
+                continue
+            for jj in range(nb):
+                best[jj] = -np.inf
+            for q in range(F):
+                w = inverse_offset[j, q]
+                if w == 0.0:
+                    continue
+                row = dots[q]
+                for jj in range(nb):
+                    v = row[jj] * w
+                    bj = best[jj]
+                    best[jj] = v if v > bj else bj
+            for jj in range(nb):
+                if not best[jj] > 0.0:
+                    status[j] = UNBOUNDED
+                    break
+                terms[j, start + jj] = weights[start + jj] * best[jj]
+    for j in range(m):
+        if status[j] == OK:
+            costs[j] = _pairwise_sum(terms[j], 0, n)

@@ -43,7 +43,7 @@ from .._validate import as_finite_float, as_matrix, as_vector
 from ..errors import BoundsError, InputError, ShapeError
 from . import zonotope as zt
 from .ams import ORIGIN_TOL, ZERO_OFFSET_TOL
-from .kernels import _numba_module, kernel_backend
+from .kernels import _numba_module, call_backend
 
 __all__ = ["facets_for_rays", "FailureFacetTable", "FailedFacets", "failed_facets", "failed_ray_scale"]
 
@@ -115,7 +115,7 @@ def facets_for_rays(G: object, c: object) -> tuple[np.ndarray, np.ndarray]:
         return np.array([[1.0], [-1.0]]), np.array([c[0] + half_width, -c[0] + half_width])
     if m < r - 1:
         raise InputError(f"G has {m} generators; expected at least {r - 1} to span facets of R^{r}")
-    if r in (2, 3) and kernel_backend() == "numba":
+    if r in (2, 3) and call_backend(m * (m if r == 2 else m * (m - 1) // 2)) == "numba":  # the |n . g_j| products
         return _facets_compiled(G, c)
     return _facets_numpy(G, c)
 
@@ -137,7 +137,8 @@ def _facets_compiled(G: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarr
     n_subsets = m if r == 2 else m * (m - 1) // 2
     normals = np.empty((2 * n_subsets, r))
     offsets = np.empty(2 * n_subsets)
-    kept = _numba_module().facets_small(np.ascontiguousarray(G), np.ascontiguousarray(c), zt.NORMAL_TOL, normals, offsets)
+    members = np.empty((2 * n_subsets, 2), dtype=np.intp)
+    kept = _numba_module().facets_small(np.ascontiguousarray(G), np.ascontiguousarray(c), zt.NORMAL_TOL, normals, offsets, members)
     if kept == 0:
         _normals_and_subsets(G)  # raises the reference's message for a numerically flat set
     return normals[: 2 * kept], offsets[: 2 * kept]

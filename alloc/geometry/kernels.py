@@ -48,6 +48,7 @@ from __future__ import annotations
 import functools
 import importlib
 import os
+import sys
 from types import ModuleType
 
 import numpy as np
@@ -56,6 +57,8 @@ from ..errors import DependencyUnavailableError, InputError, NonFiniteError, Sha
 
 __all__ = [
     "ENV_VAR",
+    "FIRST_LOAD_SCORES",
+    "call_backend",
     "BACKENDS",
     "TILE_ELEMENTS",
     "kernel_backend",
@@ -76,11 +79,14 @@ TILE_ELEMENTS = 65_536
 MIN_TILE_DIRECTIONS = 16
 
 
+_NUMBA_MODULE = "alloc.geometry._numba_ray"
+
+
 @functools.cache
 def _numba_module() -> ModuleType | None:
     """The compiled-kernel module, imported on first use; None when numba does not import."""
     try:
-        return importlib.import_module("alloc.geometry._numba_ray")
+        return importlib.import_module(_NUMBA_MODULE)
     except ImportError:
         return None
 
@@ -88,6 +94,38 @@ def _numba_module() -> ModuleType | None:
 def numba_available() -> bool:
     """Whether numba imports here (imports it on the first call)."""
     return _numba_module() is not None
+
+
+#: Scores (directions × facets) from which an ``auto`` call loads the compiled kernel when it is not loaded yet:
+#: importing numba and loading the kernel from its cache costs about 0.3-0.5 s of CPU here, the numpy
+#: kernel about 3-5 ns per score, so below this one call is faster in numpy.  Once the compiled module is
+#: loaded (by a larger call, or a loop that asks for it, e.g. the design optimizer) every ``auto`` call uses it.
+FIRST_LOAD_SCORES = 50_000_000
+
+
+def call_backend(n_scores: int) -> str:
+    """The backend one call of ``n_scores`` scores uses: :func:`kernel_backend`, but numpy for a small first call.
+
+    With ``auto`` (no environment variable, or ``ALLOC_RAY_KERNEL=auto``) a
+    call of fewer than :data:`FIRST_LOAD_SCORES` scores runs the numpy kernel
+    while the compiled module is not loaded, so a one-shot analysis does not
+    pay numba's import; an explicit ``numba`` always compiles.  The two
+    backends agree bit for bit on the matrix-matrix path (module docstring).
+
+    Parameters
+    ----------
+    n_scores : int
+        Directions times facets of the call.
+
+    Returns
+    -------
+    str
+        ``"numba"`` or ``"numpy"``.
+    """
+    requested = os.environ.get(ENV_VAR, "auto").strip().lower() or "auto"
+    if requested == "auto" and n_scores < FIRST_LOAD_SCORES and _NUMBA_MODULE not in sys.modules:
+        return "numpy"  # without importing numba to ask whether it is there
+    return kernel_backend()
 
 
 def kernel_backend(backend: str | None = None) -> str:

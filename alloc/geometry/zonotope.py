@@ -396,9 +396,10 @@ def ray_scale_hrep(
     facet : ndarray, shape (n,), intp
         Index of the facet that bounds the ray (-1 where unbounded).
     """
-    from .kernels import kernel_backend, ray_scale_fused
+    from .kernels import call_backend, ray_scale_fused
 
-    if kernel_backend() == "numba":
+    n_scores = len(normals) * len(directions) if np.ndim(normals) and np.ndim(directions) else 0
+    if call_backend(n_scores) == "numba":
         return ray_scale_fused(normals, offsets, directions, facing_tol=facing_tol, backend="numba")
     return ray_scale_hrep_numpy(normals, offsets, directions, facing_tol=facing_tol)
 

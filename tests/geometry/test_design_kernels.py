@@ -231,3 +231,60 @@ def test_design_problem_keeps_a_bounded_number_of_read_only_matrices(problems):
     assert len(fast._effectiveness_cache) == EFFECTIVENESS_CACHE
     assert fast.effectiveness(base) is not first  # the oldest was evicted
     np.testing.assert_array_equal(fast.effectiveness(base), first)
+
+
+def _one_off(B, u_min, u_max, fixed, origin, d, w):
+    kernel = kernels._numba_module()
+    m = B.shape[1]
+    status, costs = np.empty(m, dtype=np.int64), np.empty(m)
+    kernel.one_off_costs_kernel(
+        np.ascontiguousarray(B, float), np.asarray(u_min, float), np.asarray(u_max, float), np.asarray(fixed, float),
+        np.asarray(origin, float), np.ascontiguousarray(d, float), np.asarray(w, float),
+        zt.NORMAL_TOL, zt.RANK_TOL, ORIGIN_TOL, ZERO_OFFSET_TOL, status, costs,
+    )
+    return kernel, status, costs
+
+
+@needs_numba
+def test_one_off_costs_of_doubled_axes_are_the_closed_form():
+    # B = [I | I], u in [-1, 1]: the cube [-2, 2]^3; with effector j off (u_j = 0) axis j mod 3 shrinks to [-1, 1]
+    rng = np.random.default_rng(4)
+    d = rng.normal(size=(1000, 3))
+    w = rng.uniform(0.5, 2.0, size=1000)
+    kernel, status, costs = _one_off(np.hstack([np.eye(3), np.eye(3)]), -np.ones(6), np.ones(6), np.zeros(6), np.zeros(3), d, w)
+    assert list(status) == [kernel.OK] * 6
+    for j in range(6):
+        widths = np.full(3, 2.0)
+        widths[j % 3] = 1.0
+        assert costs[j] == pytest.approx(float(np.sum(w * np.max(np.abs(d) / widths, axis=1))), rel=1e-15, abs=0)
+
+
+@needs_numba
+def test_one_off_costs_verdicts():
+    d = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, -1.0]])
+    w = np.ones(3)
+    kernel, status, _ = _one_off(np.eye(3), -np.ones(3), np.ones(3), np.zeros(3), np.zeros(3), d, w)
+    assert list(status) == [kernel.FLAT] * 3  # two generators left span a plane
+    # hover at x = 1.5: inside the nominal [-2, 2] but outside [-1, 1] when an x effector is off
+    B = np.hstack([np.eye(3), np.eye(3)])
+    kernel, status, costs = _one_off(B, -np.ones(6), np.ones(6), np.zeros(6), [1.5, 0.0, 0.0], d, w)
+    assert list(status) == [kernel.OUTSIDE, kernel.OK, kernel.OK, kernel.OUTSIDE, kernel.OK, kernel.OK]
+    assert costs[1] == pytest.approx(1 / 0.5 + 1 / 1.0 + 1 / 2.0, rel=1e-15)  # exits at x = 2, y = 1, z = -2
+    # hover at x = 1 with an x effector off: on the face x = 1 of the failed set
+    kernel, status, _ = _one_off(B, -np.ones(6), np.ones(6), np.zeros(6), [1.0, 0.0, 0.0], d, w)
+    assert status[0] == kernel.TOUCHING and status[1] == kernel.OK
+    # a stuck effector (u_j fixed at its upper limit) moves the centre: x-range [0, 2]
+    kernel, status, costs = _one_off(B, -np.ones(6), np.ones(6), [1.0, 0, 0, 0, 0, 0], [0.5, 0.0, 0.0], d, w)
+    assert status[0] == kernel.OK
+    assert costs[0] == pytest.approx(1 / 1.5 + 1 / 2.0 + 1 / 2.0, rel=1e-15)
+
+
+@needs_numba
+def test_failure_costs_take_the_compiled_route_only_for_fixed_inputs(problems, monkeypatch):
+    fast, reference = problems
+    t = fast.plant.tilts_rad + 0.05
+    degraded = [(fast.plant.u_min, np.where(np.arange(8) == j, 0.5 * fast.plant.u_max, fast.plant.u_max)) for j in range(8)]
+    monkeypatch.setattr(fast, "_failure_limits", degraded)
+    monkeypatch.setattr(reference, "_failure_limits", degraded)
+    assert fast._compiled_failure_costs(fast.effectiveness(t), degraded, list(range(8))) is None
+    np.testing.assert_allclose(fast.failure_costs(t), reference.failure_costs(t), rtol=1e-13, atol=0)
