@@ -190,6 +190,12 @@ def mirror_symmetric(plant: Plant, bounds_deg: tuple[float, float] = (-10.0, 50.
     return TiltParameterisation(np.column_stack(columns), np.full(n, np.radians(bounds_deg[0])), np.full(n, np.radians(bounds_deg[1])), tuple(names))
 
 
+def _condition(A: np.ndarray) -> float:
+    """The 2-norm condition number σ_max/σ_min of a finite A (k, m), k <= m: ``np.linalg.cond``'s value, without its wrapping."""
+    sv = np.linalg.svd(A, compute_uv=False)
+    return float(sv[0] / sv[-1]) if sv[-1] > 0 else np.inf
+
+
 def _finite_or_none(value: float) -> float | None:
     """A figure for JSON: None where the design has no finite value (hover lost: the optimizer's penalty, or inf/NaN)."""
     return None if value >= INFEASIBLE_COST else finite_or_none(value)
@@ -442,10 +448,10 @@ class DesignProblem:
         """
         definition = self.condition_definition if definition is None else definition
         if definition == "force_moment":
-            return float(np.linalg.cond(self._force_moment_of(tilts)))
+            return _condition(self._force_moment_of(tilts))
         if definition != "scaled":
             raise InputError(f"definition must be one of {', '.join(CONDITION_DEFINITIONS)}; got {definition!r}")
-        return float(np.linalg.cond(self._row_scale[:, None] * self.effectiveness(tilts)))
+        return _condition(self._row_scale[:, None] * self.effectiveness(tilts))
 
     def condition_numbers(self, tilts: np.ndarray) -> dict[str, float]:
         """Both condition numbers of :meth:`condition_number` at ``tilts`` [rad], shape (n_rotors,), by definition name."""
