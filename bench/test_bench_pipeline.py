@@ -58,6 +58,26 @@ def test_design_cost(benchmark: BenchmarkFixture) -> None:
     assert value == pytest.approx(float(np.sum(problem.a_required / problem.attainable(last))), rel=1e-14, abs=0)
 
 
+@pytest.mark.benchmark(group="pipeline-k3-m8-n3456")
+def test_design_cost_failure_aware(benchmark: BenchmarkFixture, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The failure-aware design cost: J plus the worst one-rotor-off J (8 cases), B(p) built anew in every call.
+
+    Checked before timing against the numpy route (``ALLOC_RAY_KERNEL=numpy``:
+    a FailureFacetTable per B, the reference kernel's λ per case) to 1e-13 relative.
+    """
+    problem = DesignProblem(EVTOL, failure_objective="worst")
+    tilts = [EVTOL.tilts_rad * (1 + i * 1e-15) for i in range(2 * EFFECTIVENESS_CACHE)]
+    with monkeypatch.context() as mp:
+        mp.setenv("ALLOC_RAY_KERNEL", "numpy")
+        reference = DesignProblem(EVTOL, failure_objective="worst")
+    for t in tilts[:3]:
+        assert problem.cost(t) == pytest.approx(reference.cost(t), rel=1e-13, abs=0)
+    calls = iter(range(10**9))
+    benchmark.extra_info.update(kind="pipeline", k=3, m=8, n=int(problem.directions.shape[0]) * 9, method="design-cost-oei")
+    value = run_benchmark(benchmark, lambda: problem.cost(tilts[next(calls) % len(tilts)]), None)
+    assert value == pytest.approx(reference.cost(tilts[(next(calls) - 1) % len(tilts)]), rel=1e-13, abs=0)
+
+
 @pytest.mark.benchmark(group="pipeline-k4-m8-n9800")
 def test_trim_and_attitude_sweep(benchmark: BenchmarkFixture) -> None:
     """98 trims plus 9,800 attitude-perturbed aerodynamic evaluations; trim holds the weight at every point."""
