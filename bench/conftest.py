@@ -12,6 +12,7 @@ import pytest
 
 import alloc
 from alloc import AttainableMomentSet
+from alloc.geometry import kernels
 
 from ._cases import REFERENCE, SHAPES, check_indices, geometric_methods, make_set, master_directions
 
@@ -63,6 +64,18 @@ class References:
                 raise RuntimeError(f"reference {reference} failed on k={k}, m={m}, n={n}")
             self._cache[key] = (idx, lam)
         return self._cache[key]
+
+
+@pytest.fixture(scope="session", autouse=True)
+def compiled_kernels_loaded() -> bool:
+    """Load the compiled kernels (when numba is installed) before any benchmark, outside the timed regions.
+
+    With ``ALLOC_RAY_KERNEL`` unset, a process runs the numpy kernel until it
+    has scored ``FIRST_LOAD_SCORES`` pairs (``kernels.call_backend``); loading
+    the module first makes every ``hrep`` row time the compiled kernel a
+    long-running process uses, whatever the benchmarks' order.
+    """
+    return kernels._numba_module() is not None
 
 
 @pytest.fixture(scope="session")

@@ -96,21 +96,25 @@ def numba_available() -> bool:
     return _numba_module() is not None
 
 
-#: Scores (directions × facets) from which an ``auto`` call loads the compiled kernel when it is not loaded yet:
-#: importing numba and loading the kernel from its cache costs about 0.3-0.5 s of CPU here, the numpy
-#: kernel about 3-5 ns per score, so below this one call is faster in numpy.  Once the compiled module is
-#: loaded (by a larger call, or a loop that asks for it, e.g. the design optimizer) every ``auto`` call uses it.
+#: Scores (directions × facets) after which ``auto`` loads the compiled kernel: importing numba and
+#: loading the kernel from its cache costs about 0.3-0.5 s of CPU here, the numpy kernel about 3-5 ns
+#: per score, so until the calls of a process have scored this many the numpy kernel is the faster.
+#: Once the compiled module is loaded (by enough work, or by a loop that asks for it, e.g. the design
+#: optimizer) every ``auto`` call uses it.
 FIRST_LOAD_SCORES = 50_000_000
+_auto_scores = 0  # scores of the auto calls so far that ran numpy while the compiled module was not loaded
 
 
 def call_backend(n_scores: int) -> str:
-    """The backend one call of ``n_scores`` scores uses: :func:`kernel_backend`, but numpy for a small first call.
+    """The backend one call of ``n_scores`` scores uses: :func:`kernel_backend`, but numpy while little work was asked.
 
-    With ``auto`` (no environment variable, or ``ALLOC_RAY_KERNEL=auto``) a
-    call of fewer than :data:`FIRST_LOAD_SCORES` scores runs the numpy kernel
-    while the compiled module is not loaded, so a one-shot analysis does not
-    pay numba's import; an explicit ``numba`` always compiles.  The two
-    backends agree bit for bit on the matrix-matrix path (module docstring).
+    With ``auto`` (``ALLOC_RAY_KERNEL`` unset or ``auto``) the calls of a
+    process run the numpy kernel until their scores add up to
+    :data:`FIRST_LOAD_SCORES` (or the compiled module is loaded), so a
+    one-shot analysis does not pay numba's import and a loop of small calls
+    switches to the compiled kernel once the import pays off; an explicit
+    ``numba`` always compiles.  The two backends agree bit for bit on the
+    matrix-matrix path (module docstring).
 
     Parameters
     ----------
@@ -122,8 +126,10 @@ def call_backend(n_scores: int) -> str:
     str
         ``"numba"`` or ``"numpy"``.
     """
+    global _auto_scores
     requested = os.environ.get(ENV_VAR, "auto").strip().lower() or "auto"
-    if requested == "auto" and n_scores < FIRST_LOAD_SCORES and _NUMBA_MODULE not in sys.modules:
+    if requested == "auto" and _NUMBA_MODULE not in sys.modules and _auto_scores + n_scores < FIRST_LOAD_SCORES:
+        _auto_scores += n_scores
         return "numpy"  # without importing numba to ask whether it is there
     return kernel_backend()
 
