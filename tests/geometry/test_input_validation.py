@@ -80,3 +80,17 @@ def test_rows_in_very_different_units_are_not_called_flat():
     flat = np.random.default_rng(11).normal(size=(2, 8))
     Bf = np.vstack([flat, flat[0] + flat[1]]) * scales  # a plane, in the same units
     assert AttainableMomentSet(Bf, *LIMITS).rank == 2
+
+
+def test_zero_directions_are_found_exactly_tiny_and_huge_rows_pass():
+    import warnings
+
+    from alloc._validate import as_directions
+    from alloc.errors import DirectionError
+
+    tiny_and_huge = np.array([[5e-324, 0.0, 0.0], [0.0, -5e-324, 0.0], [1e308, -1e308, 1e308]])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the L1 sum of the huge row overflows: no warning, not zero
+        np.testing.assert_array_equal(as_directions(tiny_and_huge, 3), tiny_and_huge)
+    with pytest.raises(DirectionError, match=r"directions row 1 has zero length \(2 zero row\(s\) in all\)"):
+        as_directions(np.array([[1.0, 0.0, 0.0], [0.0, -0.0, 0.0], [0.0, 0.0, 0.0]]), 3)
