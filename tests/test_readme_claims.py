@@ -507,12 +507,12 @@ def test_no_allocator_violates_a_limit_and_direct_allocation_meets_demands_to_th
         assert stated[name] / 2 < err < 1.5 * stated[name], (name, err)
 
 
-@pytest.mark.xfail(strict=True, reason="README l. 417-418 says direct allocation meets every attainable demand to 2e-14 "
-                   "(rotor8), 2e-15 (ADMIRE) and 3e-16 (HARV), but the largest errors of that run are 2.13e-14, 2.67e-15 and "
-                   "3.35e-16: the figures are truncated, not bounds (and 2.67e-15 rounds to 3e-15)")
-def test_direct_allocation_errors_are_bounded_by_the_readme_figures(comparisons):
-    stated = {"rotor8": 2e-14, "admire": 2e-15, "f18_harv": 3e-16}
-    assert all(comparisons[name].row("direct").inside_error_max <= stated[name] for name in stated)
+def test_direct_allocation_errors_are_below_the_readme_bounds(comparisons):
+    """README l. 417-418: direct allocation meets every attainable demand to below 3e-14 (rotor8), 3e-15 (ADMIRE),
+    4e-16 (HARV); measured 2.1e-14, 2.7e-15, 3.4e-16 (the bounds leave rounding of another BLAS some room)."""
+    stated = {"rotor8": 3e-14, "admire": 3e-15, "f18_harv": 4e-16}
+    for name, bound in stated.items():
+        assert comparisons[name].row("direct").inside_error_max <= bound, name
 
 
 def test_wls_in_omega_squared_units_reaches_nothing_and_qcat_gamma_leaves_harv_at_0_64_percent():
@@ -694,12 +694,6 @@ def test_quad4_has_no_feasible_tilt_cond_sb_is_at_least_19_87():
     """README l. 472-474: on quad4 no design meets cond(S B) <= 10: it is at least 19.87 over the whole sweep."""
     conds = _quad4_sweep_conditions()
     assert conds.size == 601 and f"{conds.min():.2f}" == "19.87" and conds.min() > 10
-
-
-@pytest.mark.xfail(strict=True, reason="README l. 473 says cond(S B) = 19.87 at every tilt on quad4, but 19.87 is its "
-                   "minimum (at -10 to 12 deg); it rises to 105.9 at 50 deg (docs/commands.md says 'at least 19.87')")
-def test_quad4_cond_sb_is_19_87_at_every_tilt():
-    assert set(np.round(_quad4_sweep_conditions(), 2)) == {19.87}
 
 
 def test_the_assumptions_the_paper_does_not_state():

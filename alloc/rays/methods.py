@@ -21,16 +21,14 @@ __all__ = [
     "RayMethod",
     "METHODS",
     "EXACT_TOL",
-    "INTERIOR_POINT_TOL",
     "QHULL_MAX_EFFECTORS",
     "get_method",
     "method_names",
 ]
 
-#: Agreement required of exact methods (geometry and HiGHS-based LPs) against an exact reference.
+#: Agreement required of every method against the reference: the geometric ones are exact, and every
+#: LP answer (Clarabel's interior point included) is proved to it before it counts (alloc.rays.lp).
 EXACT_TOL = 1e-9
-#: Agreement required of interior-point (Clarabel-based) LPs.
-INTERIOR_POINT_TOL = 1e-6
 #: qhull on the 2^m corners is chosen by default only up to this many effectors.
 QHULL_MAX_EFFECTORS = 20
 

@@ -27,12 +27,12 @@ from ..errors import InputError
 from ..geometry.ams import AttainableMomentSet
 from ..geometry.directions import uniform_directions
 from . import lp
-from .methods import EXACT_TOL, INTERIOR_POINT_TOL, get_method
+from .methods import EXACT_TOL, get_method
 from .solve import ALL_METHODS, available_methods, check_method, solve_rays
 
 __all__ = ["MethodReport", "VerifyReport", "check_size", "default_tolerance", "relative_error", "select_methods", "verify"]
 
-__all__ += ["EXACT_TOL", "INTERIOR_POINT_TOL"]
+__all__ += ["EXACT_TOL"]
 
 
 def check_size(ams: AttainableMomentSet, n_directions: object) -> None:
@@ -395,8 +395,8 @@ def verify(
     reference : str
         The method every other is compared with.
     tolerance : float, optional
-        One relative tolerance for all methods (default 1e-9, or 1e-6 for
-        Clarabel-based methods).
+        One relative tolerance for all methods (default 1e-9 for every
+        method: the LP answers are proved to it, Clarabel's included).
     repeats : int
         Repeated vectorised calls of each geometric method (fresh and warm),
         whose medians are ``total_s`` and ``batch_s``.
