@@ -223,7 +223,8 @@ def trim(
         try:
             step = -np.linalg.solve(J, res[idx][:, :, None])[:, :, 0]
         except np.linalg.LinAlgError:
-            step = -np.linalg.lstsq(J.reshape(-1, 2), res[idx].reshape(-1), rcond=None)[0].reshape(m, 2)
+            # a singular Newton matrix at some point: the minimum-norm step of each point's own 2 x 2 system
+            step = -np.einsum("nij,nj->ni", np.linalg.pinv(J), res[idx])
         # Damped: halve the step until the residual drops (at most 12 halvings).
         scale = np.ones(m)
         base = norm[idx]

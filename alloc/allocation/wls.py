@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._validate import as_finite_float, as_matrix, as_vector
+from .._validate import _as_float_array, as_finite_float, as_matrix, as_vector
 from ..errors import InputError, ShapeError
 from ._core import BoxProblem, group_rows
 from .options import WlsOptions
@@ -90,7 +90,7 @@ def wls_setup(prob: BoxProblem, opts: WlsOptions) -> WlsSetup:
 def _start(value: object, n: int, m: int, name: str) -> np.ndarray | None:
     if value is None:
         return None
-    arr = np.array(value, dtype=float)
+    arr = np.array(_as_float_array(value, name), dtype=float)
     if arr.ndim == 1:
         arr = np.broadcast_to(as_vector(arr, name, m), (n, m)).copy()
     elif arr.shape != (n, m):

@@ -251,8 +251,6 @@ def test_trim_residual_equal_to_the_tolerance_is_not_converged():
     assert list(more.status) == ["converged"] and more.iterations[0] >= 2
 
 
-@pytest.mark.xfail(strict=True, reason="trim: a singular Newton matrix with more than one active point reshapes one "
-                   "2-vector least-squares solution to (m, 2) and raises ValueError")
 def test_trim_singular_newton_matrix_for_several_points():
     """Two air speeds with the linear C_X: both trim at Θ = 0.2 (α = Θ whatever V)."""
     r = trim(NO_G, [[8.0, 0.0, 0.0], [6.0, 0.0, 0.0]], aero=LINEAR)

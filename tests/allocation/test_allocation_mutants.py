@@ -410,7 +410,6 @@ def test_nearest_feasible_reference_at_a_corner():
     assert np.all(u >= 0.0) and np.all(u <= 0.5)
 
 
-@pytest.mark.xfail(strict=True, reason="wls u0/W0 with non-numeric entries raise numpy's bare ValueError, not InputError naming the option")
 @pytest.mark.parametrize("name", ["u0", "W0"])
 def test_wls_start_option_text_names_the_option(name):
     with pytest.raises(InputError, match=rf"^{name} "):
