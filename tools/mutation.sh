@@ -48,7 +48,7 @@ case $group in
     tests="tests/controllability/test_containment.py tests/controllability/test_rms.py tests/controllability/test_disturbance_values.py tests/controllability/test_rms_values.py tests/controllability/test_containment_values.py" ;;
   allocation)
     mutate="alloc/allocation/direct.py alloc/allocation/pseudo.py alloc/allocation/wls.py alloc/allocation/_core.py alloc/allocation/acai.py"
-    tests="tests/allocation/test_allocation.py tests/allocation/test_allocators.py tests/allocation/test_allocators_reference.py" ;;
+    tests="tests/allocation/test_allocation.py tests/allocation/test_allocators.py tests/allocation/test_allocators_reference.py tests/allocation/test_allocation_mutants.py" ;;
   design)
     mutate="alloc/controllability/design.py"
     tests="tests/controllability/test_design.py" ;;
@@ -60,7 +60,7 @@ case $group in
     tests="tests/controllability/test_uncertainty_effects.py" ;;
   aircraft)
     mutate="alloc/aircraft/trim.py alloc/aircraft/rotors.py alloc/aircraft/channels.py alloc/aircraft/frames.py"
-    tests="tests/aircraft/test_aircraft.py tests/controllability/test_disturbance_values.py" ;;
+    tests="tests/aircraft/test_aircraft.py tests/controllability/test_disturbance_values.py tests/aircraft/test_aircraft_mutants.py" ;;
   *) echo "tools/mutation.sh: unknown group '$group'" >&2; exit 2 ;;
 esac
 # MUTATION_TESTS replaces the test selection, e.g. to re-check earlier survivors against new tests only
