@@ -2,6 +2,8 @@
 # Mutation testing of alloc's science modules with mutmut (3.x), one module group at a time.
 #
 #   tools/mutation.sh GROUP [MUTANT_PATTERN ...]     e.g.  tools/mutation.sh geometry
+#   MUTATION_RAY_KERNEL=auto MUTATION_TESTS=tests/geometry/test_design_kernels.py \
+#       tools/mutation.sh design 'alloc.controllability.design.*compiled*'      (the compiled design cost)
 #
 # GROUP is one of: geometry, rays, lp, controllability, allocation, design, failures,
 # uncertainty, aircraft (see the case table below: which files are mutated and which
@@ -92,7 +94,9 @@ for t in $tests; do [ -e "$repo/$t" ] && existing_tests="$existing_tests $t"; do
 } > "$work/setup.cfg"
 
 cd "$work"
-export ALLOC_RAY_KERNEL=numpy PYTHONDONTWRITEBYTECODE=1
+# MUTATION_RAY_KERNEL=auto keeps the compiled kernels (for groups whose code calls them, e.g. design's
+# compiled cost; _numba_ray.py itself is never mutated): the default numpy runs the reference paths only.
+export ALLOC_RAY_KERNEL=${MUTATION_RAY_KERNEL:-numpy} PYTHONDONTWRITEBYTECODE=1
 start=$(date +%s)
 nice -n 10 "$mutmut" run --max-children "$children" "$@" || true
 echo "mutmut run for $group: $(( $(date +%s) - start )) s"

@@ -326,3 +326,59 @@ def test_a_one_shot_rms_analysis_does_not_import_numba():
     env = {k: v for k, v in os.environ.items() if k != "ALLOC_RAY_KERNEL"}
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True)
     assert out.stdout.split() == ["False", "3456"]
+
+
+def _fast_and_reference(plant, **options):
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("ALLOC_RAY_KERNEL", "numpy")
+        reference = DesignProblem(plant, **options)
+    return DesignProblem(plant, **options), reference
+
+
+@needs_numba
+@pytest.mark.parametrize("channels", [("n_z", "r_dot"), ("n_z", "p_dot", "r_dot"), ("n_z", "p_dot", "q_dot", "r_dot")])
+def test_compiled_costs_with_a_lower_speed_limit_and_other_channels(channels):
+    """ω_min > 0 (so u_min + u_max differs from u_max - u_min), two, three and four channels (four: the numpy route)."""
+    from dataclasses import replace
+
+    plant = replace(load_plant("evtol8"), omega_min_rad_s=150.0)
+    fast, reference = _fast_and_reference(plant, failure_objective="mean", channels=channels)
+    rng = np.random.default_rng(len(channels))
+    for t in [plant.tilts_rad + rng.uniform(-0.3, 0.3, 8) for _ in range(6)]:
+        assert fast.nominal_cost(t) == pytest.approx(reference.nominal_cost(t), rel=1e-13, abs=0)
+        np.testing.assert_allclose(fast.failure_costs(t), reference.failure_costs(t), rtol=1e-13, atol=0)
+        lo, hi = fast._failure_limits[2]
+        assert fast.nominal_cost(t, (lo, hi)) == pytest.approx(reference.nominal_cost(t, (lo, hi)), rel=1e-13, abs=0)
+        assert fast.nominal_cost(t, (lo, hi)) == pytest.approx(fast.failure_costs(t)[2], rel=1e-13, abs=0)
+
+
+@needs_numba
+def test_compiled_cost_with_hover_on_the_boundary_takes_the_lambda_route(problems, monkeypatch):
+    fast, reference = problems
+    t = fast.plant.tilts_rad  # the mirrored design: equal inputs hold hover with no moment
+    B = fast.effectiveness(t)
+    u_hover = np.full(8, 1.0 / B[0].sum())
+    assert np.max(np.abs(B @ u_hover - fast._origin)) < 1e-15
+    limits = (u_hover, fast.plant.u_max)  # hover is the set's lowest corner: facets through it
+    calls = []
+    real = zt.ray_scale_hrep
+    monkeypatch.setattr(zt, "ray_scale_hrep", lambda *a, **k: calls.append(1) or real(*a, **k))
+    j_fast = fast.nominal_cost(t, limits)
+    assert calls, "a facet through hover must send the compiled cost to the λ route"
+    assert j_fast == reference.nominal_cost(t, limits) == INFEASIBLE_COST  # λ = 0 downwards: no finite margin
+
+
+@needs_numba
+def test_failure_costs_of_two_cases_of_one_rotor(problems, monkeypatch):
+    """Rotor 0 off and rotor 0 stuck at ω = 400 rad/s: one effector twice, so each case needs its own fixed input."""
+    fast, reference = problems
+    plant = fast.plant
+    stuck = plant.u_min.copy(), plant.u_max.copy()
+    stuck[0][0] = stuck[1][0] = 400.0**2
+    cases = [fast._failure_limits[0], stuck]
+    for problem in (fast, reference):
+        monkeypatch.setattr(problem, "_failure_limits", cases)
+    t = plant.tilts_rad + 0.02
+    costs = fast.failure_costs(t)
+    np.testing.assert_allclose(costs, reference.failure_costs(t), rtol=1e-13, atol=0)
+    assert costs[0] != costs[1]
