@@ -382,3 +382,19 @@ def test_failure_costs_of_two_cases_of_one_rotor(problems, monkeypatch):
     costs = fast.failure_costs(t)
     np.testing.assert_allclose(costs, reference.failure_costs(t), rtol=1e-13, atol=0)
     assert costs[0] != costs[1]
+
+
+@needs_numba
+def test_the_compiled_routes_are_the_ones_taken(problems, monkeypatch):
+    """With the compiled kernels, neither a FailureFacetTable nor the λ kernel is built for evtol8's designs."""
+    fast, _ = problems
+    t = fast.plant.tilts_rad + 0.03
+    expected_nominal, expected_failures = fast.nominal_cost(t), fast.failure_costs(t)
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("the λ route was taken")
+
+    monkeypatch.setattr(fu.FailureFacetTable, "__init__", refuse)
+    monkeypatch.setattr(zt, "ray_scale_hrep", refuse)
+    assert fast.nominal_cost(t) == expected_nominal
+    np.testing.assert_array_equal(fast.failure_costs(t), expected_failures)
