@@ -1,0 +1,665 @@
+"""Value tests of rotor failures and parameter uncertainty that the mutation runs of failures.py and uncertainty.py
+asked for: labels, limits and messages by hand, hover loss against qhull, reports field by field."""
+
+from __future__ import annotations
+
+import re
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from alloc.aircraft import load_plant
+from alloc.controllability import uncertainty as unc
+from alloc.controllability.failures import (
+    Failure,
+    analyse_failures,
+    failed_limits,
+    failure_combinations,
+)
+from alloc.controllability.requirements import Requirements
+from alloc.controllability.uncertainty import (
+    MovedCentreAero,
+    ScaledAero,
+    UncertaintyResult,
+    check_uncertain,
+    perturbed_plant,
+    sample_parameters,
+)
+from alloc.errors import InputError
+
+EVTOL = load_plant("evtol8")
+QUAD = load_plant("quad4")
+FAST = Requirements(n_phi=3, n_theta=3, n_beta=(6, 6, 12))
+
+
+# ------------------------------------------------------------------ failures
+def test_labels_name_the_rotors_and_the_failure():
+    assert Failure((0,)).label(EVTOL) == "P1 off"
+    assert Failure((1, 2), "stuck", 300.0).label(EVTOL) == "P2+P3 stuck at 300 rad/s"
+    assert Failure((3,), "degraded", 0.5).label(EVTOL) == "P4 at 50 % of omega_max^2"
+    assert Failure((), "off").label(EVTOL) == "none off"
+    assert (
+        Failure((0, 3), "stuck", 612.5).label(QUAD)
+        == "front-right+rear-right stuck at 612.5 rad/s"
+    )
+
+
+def test_failure_checks_and_their_messages():
+    """Kinds, indices (0 .. n - 1), stuck ω in [ω_min, ω_max] and degraded fractions in [0, 1], bounds included."""
+    for failure, message in [
+        (
+            Failure((1,), "broken"),
+            "failure kind must be one of off, stuck, degraded; got 'broken'",
+        ),
+        (
+            Failure((8,)),
+            "failed rotor index 8 is out of range for a plant with 8 rotors",
+        ),
+        (
+            Failure((-1,)),
+            "failed rotor index -1 is out of range for a plant with 8 rotors",
+        ),
+        (Failure((0,), "stuck", 49.0), None),
+        (Failure((0,), "stuck", 1100.5), None),
+        (
+            Failure((0,), "degraded", -0.01),
+            "a degraded rotor's remaining fraction must be within [0, 1]; got -0.01",
+        ),
+        (
+            Failure((0,), "degraded", 1.01),
+            "a degraded rotor's remaining fraction must be within [0, 1]; got 1.01",
+        ),
+    ]:
+        plant = QUAD if failure.kind == "stuck" else EVTOL
+        expected = message or (
+            f"a stuck rotor's omega must be within [50.0, 1100.0] rad/s; got {failure.value}"
+        )
+        with pytest.raises(InputError) as info:
+            failed_limits(plant, failure)
+        assert str(info.value) == expected
+    # The bounds themselves are allowed.
+    for value in (50.0, 1100.0):
+        lo, hi = failed_limits(QUAD, Failure((2,), "stuck", value))
+        assert lo[2] == hi[2] == value**2
+    for value in (0.0, 1.0):
+        failed_limits(EVTOL, Failure((2,), "degraded", value))
+
+
+def test_failed_limits_by_hand():
+    """quad4: u = ω² in [50², 1100²]; off: 0 for the failed rotors only; degraded 0.001: max(u_min, 0.001 u_max)."""
+    lo0, hi0 = QUAD.u_min.copy(), QUAD.u_max.copy()
+    lo, hi = failed_limits(QUAD, Failure((0, 2)))
+    assert lo.tolist() == [0.0, 2500.0, 0.0, 2500.0]
+    assert hi.tolist() == [0.0, 1100.0**2, 0.0, 1100.0**2]
+    lo, hi = failed_limits(QUAD, Failure((1,), "degraded", 0.001))
+    assert lo.tolist() == [2500.0] * 4
+    assert hi.tolist() == [
+        1100.0**2,
+        2500.0,
+        1100.0**2,
+        1100.0**2,
+    ]  # 0.001 * 1100² = 1210 < 2500
+    lo, hi = failed_limits(QUAD, Failure((1,), "degraded", 0.25))
+    assert hi.tolist() == [1100.0**2, 0.25 * 1100.0**2, 1100.0**2, 1100.0**2]
+    lo, hi = failed_limits(QUAD, Failure((3,), "stuck", 600.0))
+    assert lo.tolist() == [2500.0, 2500.0, 2500.0, 360000.0] and hi[3] == 360000.0
+    # The plant's own limits are not touched.
+    assert np.array_equal(QUAD.u_min, lo0) and np.array_equal(QUAD.u_max, hi0)
+
+
+def test_failure_combinations_in_order():
+    singles = failure_combinations(EVTOL, 1, "degraded", 0.5)
+    assert singles == [Failure((i,), "degraded", 0.5) for i in range(8)]
+    both = failure_combinations(QUAD, 2, "stuck", 300.0)
+    assert both == [Failure((i,), "stuck", 300.0) for i in range(4)] + [
+        Failure(p, "stuck", 300.0)
+        for p in [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)]
+    ]
+    assert failure_combinations(QUAD) == [Failure((i,), "off", 0.0) for i in range(4)]
+    for order in (0, 3, "1"):
+        with pytest.raises(InputError, match=rf"^order must be 1 or 2; got {order!r}$"):
+            failure_combinations(QUAD, order)
+
+
+# --------------------------------------------------------------- uncertainty
+class ConstantAero:
+    """An aerodynamic model giving the same six coefficients for every angle."""
+
+    def __init__(self, row: list[float]) -> None:
+        self.row = np.array(row, dtype=float)
+
+    def coefficients(self, alpha_rad: np.ndarray, beta_rad: np.ndarray) -> np.ndarray:
+        n = np.size(alpha_rad)
+        return np.tile(self.row, (n, 1))
+
+
+def test_scaled_aero_multiplies_every_coefficient():
+    model = ScaledAero(ConstantAero([1.0, -2.0, 3.0, 0.5, -0.25, 4.0]), 1.5)
+    assert model.scale == 1.5 and isinstance(model.scale, float)
+    assert_allclose(
+        model.coefficients(np.zeros(2), np.zeros(2)),
+        [[1.5, -3.0, 4.5, 0.75, -0.375, 6.0]] * 2,
+        rtol=0,
+    )
+
+
+def test_moved_centre_transfers_the_moments_by_hand():
+    """C_F = (1, 2, 3), moments 0, CG moved by (0, 0, 0.1) m: offset x C_F = (-0.2, 0.1, 0); divided by
+    (span 3.6, chord 0.31, span 3.6) and subtracted: C_l = 0.2 / 3.6, C_m = -0.1 / 0.31, C_n = 0."""
+    model = MovedCentreAero(
+        ConstantAero([1.0, 2.0, 3.0, 0.0, 0.0, 0.0]), [0.0, 0.0, 0.1], EVTOL.aero
+    )
+    got = model.coefficients(np.zeros(1), np.zeros(1))
+    assert_allclose(
+        got, [[1.0, 2.0, 3.0, 0.2 / 3.6, -0.1 / 0.31, 0.0]], rtol=1e-15, atol=1e-17
+    )
+
+
+def test_sample_parameters_checks_and_shapes():
+    for n in (0, -3, True, 2.5, "4"):
+        with pytest.raises(
+            InputError,
+            match=rf"^n must be a positive number of samples; got {re.escape(repr(n))}$",
+        ):
+            sample_parameters(EVTOL, n)
+    with pytest.raises(
+        InputError, match=r"^sampler must be one of lhs, sobol; got 'halton'$"
+    ):
+        sample_parameters(EVTOL, 4, sampler="halton")
+    assert sample_parameters(replace(EVTOL, uncertainty={}), 3) == [{}, {}, {}]
+    s = sample_parameters(EVTOL, 8, seed=1, sampler="sobol")
+    assert len(s) == 8
+    assert {k: v.shape for k, v in s[0].items()} == {
+        "mass_kg": (1,),
+        "cg_offset_m": (3,),
+        "inertia_scale": (1,),
+        "thrust_coefficient": (1,),
+        "torque_coefficient": (1,),
+        "aero_scale": (1,),
+    }
+    # Sobol with 8 = 2^3 points: exactly one sample in each eighth of every uniform range.
+    for name, lo, hi in (
+        ("mass_kg", 23.5, 27.5),
+        ("inertia_scale", 0.9, 1.1),
+        ("aero_scale", 0.8, 1.25),
+    ):
+        x = np.array([v[name][0] for v in s])
+        assert sorted(np.floor((x - lo) / (hi - lo) * 8).astype(int)) == list(
+            range(8)
+        ), name
+    assert np.array_equal(
+        np.array([v["cg_offset_m"] for v in s]),
+        np.array(
+            [
+                v["cg_offset_m"]
+                for v in sample_parameters(EVTOL, 8, seed=1, sampler="sobol")
+            ]
+        ),
+    )
+
+
+def test_normal_parameters_are_the_inverse_cdf_of_a_stratified_uniform():
+    """Latin hypercube, n = 1000: the thrust coefficient's samples are mean + std Φ^-1(u) with one u in each
+    stratum, so their sorted standard scores lie in the strata [Φ^-1(i/n), Φ^-1((i+1)/n)] (the end strata clipped
+    at 1e-12)."""
+    from scipy.stats import norm
+
+    n = 1000
+    s = sample_parameters(EVTOL, n, seed=4)
+    z = np.sort([(v["thrust_coefficient"][0] - 0.09) / 0.003 for v in s])
+    lo = norm.ppf(np.clip(np.arange(n) / n, 1e-12, 1))
+    hi = norm.ppf(np.clip(np.arange(1, n + 1) / n, 0, 1 - 1e-12))
+    assert np.all(z >= lo - 1e-9) and np.all(z <= hi + 1e-9)
+    assert np.all(np.isfinite(z))
+
+
+def test_check_uncertain_messages():
+    with pytest.raises(InputError, match=r"^plant must be a Plant; got str$"):
+        check_uncertain("evtol8")
+    with pytest.raises(InputError) as info:
+        check_uncertain(replace(EVTOL, uncertainty={}))
+    assert str(info.value) == (
+        "plant 'evtol8' has no [uncertainty] table: nothing to sample (every sample would be the nominal plant); "
+        "give its plant file an [uncertainty] table of mass_kg, cg_offset_m, inertia_scale, thrust_coefficient, "
+        "torque_coefficient, aero_scale, or use alloc rms for the nominal plant"
+    )
+    check_uncertain(EVTOL)
+
+
+def test_perturbed_plant_applies_each_parameter_by_hand():
+    off = np.array([0.1, -0.2, 0.05])
+    p = perturbed_plant(
+        EVTOL,
+        {
+            "mass_kg": np.array([26.0]),
+            "inertia_scale": np.array([1.1]),
+            "thrust_coefficient": np.array([0.095]),
+            "torque_coefficient": np.array([0.004]),
+            "cg_offset_m": off,
+        },
+    )
+    assert (
+        p.mass_kg == 26.0
+        and p.thrust_coefficient == 0.095
+        and p.torque_coefficient == 0.004
+    )
+    assert_allclose(p.inertia_kg_m2, 1.1 * EVTOL.inertia_kg_m2, rtol=1e-15)
+    for r, r0 in zip(p.rotors, EVTOL.rotors):
+        assert_allclose(r.position_m, r0.position_m - off, rtol=0, atol=1e-16)
+    a, a0 = p.aero, EVTOL.aero
+    assert (a.area_m2, a.span_m, a.chord_m) == (a0.area_m2, a0.span_m, a0.chord_m)
+    for s, s0 in (
+        (a.wing, a0.wing),
+        (a.horizontal_tail, a0.horizontal_tail),
+        (a.vertical_tail, a0.vertical_tail),
+    ):
+        assert (s.area_m2, s.span_m, s.chord_m) == (s0.area_m2, s0.span_m, s0.chord_m)
+        assert_allclose(s.position_m, s0.position_m - off, atol=1e-16)
+    for b, b0 in zip((a.fuselage, *a.booms), (a0.fuselage, *a0.booms)):
+        assert (b.length_m, b.diameter_m) == (b0.length_m, b0.diameter_m)
+        assert_allclose(b.position_m, b0.position_m - off, atol=1e-16)
+    assert len(a.booms) == 2
+    # Nothing sampled: the plant as it is; a plant without aerodynamics keeps none.
+    assert perturbed_plant(EVTOL, {}) == EVTOL
+    bare = replace(EVTOL, aero=None)
+    assert perturbed_plant(bare, {"cg_offset_m": off}).aero is None
+
+
+def test_perturbed_plant_refuses_impossible_samples():
+    cases = [
+        ({"mass_kg": np.array([0.0])}, "a sampled mass must be positive; got 0.0"),
+        ({"mass_kg": np.array([-1.0])}, "a sampled mass must be positive; got -1.0"),
+        (
+            {"inertia_scale": np.array([0.0])},
+            "a sampled inertia_scale must be positive; got 0.0",
+        ),
+        (
+            {"thrust_coefficient": np.array([-0.01])},
+            "a sampled thrust_coefficient must be positive; got -0.01",
+        ),
+        (
+            {"torque_coefficient": np.array([-1e-4])},
+            "a sampled torque_coefficient must not be negative; got -0.0001",
+        ),
+        (
+            {"aero_scale": np.array([-0.5])},
+            "a sampled aero_scale must not be negative; got -0.5",
+        ),
+    ]
+    for sample, message in cases:
+        with pytest.raises(InputError) as info:
+            perturbed_plant(EVTOL, sample)
+        assert str(info.value) == message
+    # Zero torque and zero aerodynamics are allowed.
+    assert (
+        perturbed_plant(
+            EVTOL, {"torque_coefficient": np.array([0.0])}
+        ).torque_coefficient
+        == 0.0
+    )
+    perturbed_plant(EVTOL, {"aero_scale": np.array([0.0])})
+
+
+def test_quantiles_keep_minus_infinity_of_lost_samples():
+    """x = (-inf, -inf, 1, 2, 3): the 5 % and 50 % quantiles by linear interpolation (positions 0.2 and 2) are -inf and 1;
+    95 % (position 3.8) is 2.8."""
+    got = unc._quantiles(np.array([3.0, -np.inf, 1.0, -np.inf, 2.0]), (0.05, 0.5, 0.95))
+    assert got[0] == -np.inf and got[1] == 1.0
+    assert_allclose(got[2], 2.8, rtol=1e-15)
+    assert_allclose(
+        unc._quantiles(np.array([1.0, 2.0, 3.0, 4.0]), (0.5,)), [2.5], rtol=0
+    )
+
+
+def hand_result() -> UncertaintyResult:
+    """Three samples by two directions, margins and scales chosen by hand."""
+    margins = np.array([[0.5, -0.25], [1.0, 0.75], [-np.inf, -np.inf]])
+    return UncertaintyResult(
+        margins=margins,
+        directions=np.array([[1.0, 0.0], [0.0, 1.0]]),
+        samples=[{}, {}, {}],
+        sampler="sobol",
+        seed=7,
+        disturbance_scales=np.array([1.5, 2.0, 0.0]),
+        required_scales=np.array([0.9, 1.0, 0.0]),
+        plant_name="hand",
+        parameters=("mass_kg",),
+        requirements=None,
+    )
+
+
+def test_probabilities_and_metrics_of_a_hand_result():
+    res = hand_result()
+    assert res.n_samples == 3
+    assert_allclose(res.probability, [2 / 3, 1 / 3], rtol=1e-15)
+    assert_allclose(res.probability_error, [np.sqrt(2 / 27)] * 2, rtol=1e-15)
+    assert_allclose(
+        res.metric("controllable"), [0.0, 1.0, 0.0], rtol=0
+    )  # required_scale >= 1
+    assert_allclose(res.metric("grid_controllable"), [0.0, 1.0, 0.0], rtol=0)
+    assert_allclose(res.metric("failure_percent"), [50.0, 0.0, 100.0], rtol=0)
+    assert_allclose(res.metric("required_scale"), [0.9, 1.0, 0.0], rtol=0)
+    assert_allclose(res.metric("disturbance_scale"), [1.5, 2.0, 0.0], rtol=0)
+    assert_allclose(res.metric("mean_margin")[:2], [0.125, 0.875], rtol=1e-15)
+    assert_allclose(res.metric("min_margin")[:2], [-0.25, 0.75], rtol=0)
+    with pytest.raises(InputError) as info:
+        res.metric("median_margin")
+    assert str(info.value) == (
+        "unknown metric 'median_margin'; expected one of: mean_margin, min_margin, failure_percent, "
+        "grid_controllable, required_scale, disturbance_scale, controllable"
+    )
+
+
+def test_summary_of_a_hand_result():
+    out = hand_result().to_dict()
+    assert list(out) == [
+        "n_samples",
+        "sampler",
+        "seed",
+        *unc.METRICS,
+        "directions_with_probability_below_1",
+        "min_direction_probability",
+        "plant",
+        "uncertain_parameters",
+        "requirements",
+        "n_directions",
+    ]
+    assert (out["n_samples"], out["sampler"], out["seed"]) == (3, "sobol", 7)
+    # required_scale (0.9, 1.0, 0.0): mean 19/30, standard error std(ddof=1) / sqrt(3), quantiles by hand.
+    r = out["required_scale"]
+    assert_allclose(r["mean"], 1.9 / 3, rtol=1e-15)
+    assert_allclose(
+        r["mc_standard_error"], np.std([0.9, 1.0, 0.0], ddof=1) / np.sqrt(3), rtol=1e-15
+    )
+    assert_allclose(r["quantiles_5_50_95"], [0.09, 0.9, 0.99], rtol=1e-14)
+    # min_margin (-0.25, 0.75, -inf): the mean is -inf, the error over the two finite ones, 5 % and 50 % ...
+    m = out["min_margin"]
+    assert m["mean"] == -np.inf
+    assert_allclose(
+        m["mc_standard_error"], np.std([-0.25, 0.75], ddof=1) / np.sqrt(2), rtol=1e-15
+    )
+    assert m["quantiles_5_50_95"][0] == -np.inf
+    assert_allclose(m["quantiles_5_50_95"][1:], [-0.25, 0.65], rtol=1e-14)
+    assert out["controllable"]["mean"] == pytest.approx(1 / 3, rel=1e-15)
+    assert out["directions_with_probability_below_1"] == 2
+    assert out["min_direction_probability"] == pytest.approx(1 / 3, rel=1e-15)
+    assert out["plant"] == "hand" and out["uncertain_parameters"] == ["mass_kg"]
+    assert out["requirements"] is None and out["n_directions"] == 2
+    one = replace(
+        hand_result(),
+        margins=np.array([[1.0, 2.0]]),
+        required_scales=np.array([1.0]),
+        disturbance_scales=np.array([1.0]),
+    )
+    assert np.isnan(
+        one.to_dict()["required_scale"]["mc_standard_error"]
+    )  # one sample: no error estimate
+    assert one.to_dict()["directions_with_probability_below_1"] == 0
+
+
+def test_npz_of_a_hand_result(tmp_path):
+    res = hand_result()
+    res.to_npz(tmp_path / "u.npz")
+    data = np.load(tmp_path / "u.npz")
+    assert sorted(data.files) == sorted(
+        [
+            "margins",
+            "probability",
+            "probability_error",
+            "directions",
+            "required_scales",
+            "disturbance_scales",
+        ]
+    )
+    assert np.array_equal(data["margins"], res.margins)
+    assert_allclose(data["probability"], [2 / 3, 1 / 3], rtol=1e-15)
+    assert_allclose(data["probability_error"], [np.sqrt(2 / 27)] * 2, rtol=1e-15)
+    assert np.array_equal(data["required_scales"], [0.9, 1.0, 0.0])
+    assert np.array_equal(data["disturbance_scales"], [1.5, 2.0, 0.0])
+    assert np.array_equal(data["directions"], np.eye(2))
+
+
+def test_convergence_by_hand():
+    """required_scale (0.9, 1.0, 0.0): running means 0.9, 0.95, 19/30; errors 0, 0.05, std(ddof=1)/√3."""
+    n, mean, se = hand_result().convergence("required_scale")
+    assert n.tolist() == [1, 2, 3]
+    assert_allclose(mean, [0.9, 0.95, 1.9 / 3], rtol=1e-15)
+    assert_allclose(
+        se,
+        [0.0, 0.05, np.std([0.9, 1.0, 0.0], ddof=1) / np.sqrt(3)],
+        rtol=1e-13,
+        atol=1e-16,
+    )
+    n, mean, se = hand_result().convergence()  # failure_percent (50, 0, 100)
+    assert_allclose(mean, [50.0, 25.0, 50.0], rtol=1e-15)
+    assert_allclose(se, [0.0, 25.0, 50.0 / np.sqrt(3)], rtol=1e-13)
+
+
+def test_samples_size_guard(monkeypatch):
+    """Past half the available memory the request is refused, naming the samples; other inputs pass untouched."""
+    from alloc.runtime import memory
+
+    monkeypatch.setattr(memory, "available_memory", lambda: 1e9)
+    with pytest.raises(
+        InputError,
+        match=r"^1,000,000 samples needs about .* GB of memory .*: ask for fewer samples$",
+    ):
+        unc.check_samples_size(FAST, 1_000_000)
+    unc.check_samples_size(FAST, 10)
+    unc.check_samples_size(FAST, "many")  # left to the sampler's check
+    unc.check_samples_size(FAST, True)
+
+
+# ----------------------------------------------------- hover loss and reports
+def test_hover_violation_is_the_distance_beyond_qhull_s_most_violated_facet():
+    """evtol8 with P1..P4 off: the 4-D set of the other four rotors; hover's violation equals the largest
+    n . h + b over qhull's facets of the 16 attainable corners (unit normals), to 1e-9 relative."""
+    from scipy.spatial import ConvexHull
+
+    from alloc.aircraft import effectiveness_matrix, hover_point
+    from alloc.controllability.failures import failed_ams
+
+    channels = ("n_z", "p_dot", "q_dot", "r_dot")
+    ams, violation = failed_ams(EVTOL, Failure((0, 1, 2, 3)), None, channels)
+    assert ams is None
+    B = effectiveness_matrix(EVTOL, None, channels)[:, 4:]
+    bits = (np.arange(16)[:, None] >> np.arange(4)[None, :]) & 1
+    corners = (bits * EVTOL.u_max[4:]) @ B.T  # u_min = 0 for ω_min = 0
+    eq = ConvexHull(corners).equations
+    expected = float(np.max(eq[:, :4] @ hover_point(channels) + eq[:, 4]))
+    assert expected > 0
+    assert_allclose(violation, expected, rtol=1e-9)
+    ams, violation = failed_ams(EVTOL, Failure((0,)), None, channels)
+    assert ams is not None and violation == 0.0
+    assert_allclose(ams.origin, hover_point(channels), rtol=0)
+
+
+@pytest.fixture
+def quad_analysis():
+    """quad4 (ω_min = 50 rad/s), every single rotor off: hover is lost in each case (built per test, so that every
+    test that reads it also runs the code)."""
+    return analyse_failures(QUAD, FAST.with_(n_phi=2, n_theta=2), order=1)
+
+
+def test_a_lost_hover_case_reports_zero_scales_and_no_margins(quad_analysis):
+    assert quad_analysis.order == 1
+    cases = quad_analysis.cases
+    assert len(cases) == 4
+    for case in cases:
+        assert case.margin is None and case.exact is None
+        assert (
+            case.disturbance_scale == 0.0
+            and case.required_scale == 0.0
+            and case.controllable is False
+        )
+        assert case.stats.failure_percent == 100.0 and np.isnan(case.stats.mean_margin)
+        row = case.to_dict()
+        assert list(row) == [
+            "case",
+            "rotors",
+            "kind",
+            "hover_possible",
+            "hover_violation",
+            "mean_margin",
+            "min_margin",
+            "failure_percent",
+            "controllable",
+            "disturbance_scale",
+            "required_scale",
+            "disturbance_points_outside",
+            "acai",
+        ]
+        assert (
+            row["case"]
+            == case.label
+            == f"{QUAD.rotors[case.failure.rotors[0]].name} off"
+        )
+        assert row["rotors"] == list(case.failure.rotors) and row["kind"] == "off"
+        assert (
+            row["hover_possible"] is False
+            and row["hover_violation"] == case.hover_violation > 0
+        )
+        assert (
+            np.isnan(row["mean_margin"])
+            and np.isnan(row["min_margin"])
+            and row["failure_percent"] == 100.0
+        )
+        assert (
+            row["controllable"] is False
+            and row["disturbance_scale"] == 0.0
+            and row["required_scale"] == 0.0
+        )
+        assert (
+            row["disturbance_points_outside"] is None and row["acai"] == case.acai < 0
+        )
+    # Worst first: the largest violation first.
+    v = [c.hover_violation for c in cases]
+    assert v == sorted(v, reverse=True)
+
+
+def test_rows_and_csv_of_an_analysis(quad_analysis):
+    from alloc.allocation.acai import acai
+
+    rows = quad_analysis.rows()
+    nominal = quad_analysis.nominal
+    first = rows[0]
+    assert list(first) == [
+        "case",
+        "rotors",
+        "kind",
+        "hover_possible",
+        "hover_violation",
+        "mean_margin",
+        "min_margin",
+        "failure_percent",
+        "controllable",
+        "disturbance_scale",
+        "required_scale",
+        "disturbance_points_outside",
+        "acai",
+    ]
+    assert (
+        first["case"],
+        first["rotors"],
+        first["kind"],
+        first["hover_possible"],
+        first["hover_violation"],
+    ) == (
+        "nominal",
+        [],
+        "none",
+        True,
+        0.0,
+    )
+    assert (
+        first["mean_margin"] == nominal.mean_margin
+        and first["min_margin"] == nominal.min_margin
+    )
+    assert first["controllable"] == nominal.exact.controllable
+    assert first["required_scale"] == nominal.exact.required_scale
+    assert first["disturbance_scale"] == nominal.exact.disturbance_scale
+    assert (
+        first["disturbance_points_outside"] == nominal.exact.disturbance_points_outside
+    )
+    assert first["acai"] == acai(nominal.ams)
+    assert repr(rows[1:]) == repr(
+        [c.to_dict() for c in quad_analysis.cases]
+    )  # repr: NaN margins compare equal
+    data = quad_analysis.to_dict()
+    assert list(data) == [
+        "plant",
+        "order",
+        "channels",
+        "n_directions",
+        "requirements",
+        "cases",
+    ]
+    assert (
+        data["plant"] == "quad4"
+        and data["order"] == 1
+        and data["channels"] == list(nominal.channels)
+    )
+    assert data["n_directions"] == nominal.n_directions and repr(data["cases"]) == repr(
+        rows
+    )
+    assert data["requirements"] == nominal.requirements.to_dict()
+    csv = quad_analysis.csv_rows()
+    assert csv[0] == [
+        "case",
+        "hover_possible",
+        "hover_violation",
+        "controllable",
+        "required_scale",
+        "disturbance_scale",
+        "acai",
+        "mean_margin",
+        "min_margin",
+        "failure_percent",
+    ]
+    assert len(csv) == 1 + len(rows)
+    for line, r in zip(csv[1:], rows):
+        assert line == [
+            r["case"],
+            r["hover_possible"],
+            repr(r["hover_violation"]),
+            r["controllable"],
+            repr(r["required_scale"]),
+            repr(r["disturbance_scale"]),
+            repr(r["acai"]),
+            repr(r["mean_margin"]),
+            repr(r["min_margin"]),
+            repr(r["failure_percent"]),
+        ]
+
+
+def test_a_callers_list_of_failures_has_no_order_and_is_sorted_worst_first():
+    """evtol8: P1 stuck at full speed keeps hover; P1..P4 off loses it (first); P2 degraded to 90 % is mild (last)."""
+    req = FAST.with_(n_phi=2, n_theta=2)
+    analysis = analyse_failures(
+        EVTOL,
+        req,
+        failures=[
+            Failure((1,), "degraded", 0.9),
+            Failure((0, 1, 2, 3)),
+            Failure((0,), "stuck", 650.0),
+        ],
+    )
+    assert analysis.order is None
+    labels = [c.label for c in analysis.cases]
+    assert labels[0] == "P1+P2+P3+P4 off"
+    assert set(labels[1:]) == {"P2 at 90 % of omega_max^2", "P1 stuck at 650 rad/s"}
+    hovering = analysis.cases[1:]
+    assert all(
+        c.hover_possible and c.margin is not None and c.exact is not None
+        for c in hovering
+    )
+    keys = [(c.required_scale, c.min_margin, c.mean_margin) for c in hovering]
+    assert keys == sorted(keys)
+    for c in hovering:
+        assert (
+            c.to_dict()["disturbance_points_outside"]
+            == c.exact.disturbance_points_outside
+        )
+        assert c.to_dict()["hover_violation"] == 0.0 and c.hover_violation == 0.0
