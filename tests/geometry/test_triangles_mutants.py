@@ -8,6 +8,7 @@ against float64), never from the solver's own formulas.
 
 from __future__ import annotations
 
+import re
 import warnings
 
 import numpy as np
@@ -32,6 +33,10 @@ from alloc.rays import boundary_scale
 
 
 # ------------------------------------------------------------------ helpers
+def tris_of(ams: AttainableMomentSet, **options: str) -> np.ndarray:
+    return pt.hull_triangles(ams.B, ams.u_min, ams.u_max, ams.origin, **options)
+
+
 def outward(tri: np.ndarray, inside: np.ndarray) -> np.ndarray:
     """The triangle with its vertices ordered so that (P2 - P1) x (P3 - P1) points away from ``inside``."""
     n = np.cross(tri[1] - tri[0], tri[2] - tri[0])
@@ -537,3 +542,177 @@ def test_hull_triangles_input_messages():
         match=r"^u_min must not exceed u_max; effector 2 has u_min = 1.5 > u_max = 0.25$",
     ):
         pt.hull_triangles(np.eye(3), [-1.0, -1.0, 1.5], [1.0, 1.0, 0.25])
+
+
+# ------------------------------------------------------- sizes and sources
+#: Generators of B = [[1, 0, 0, 1], [0, 1, 0, 1], [0, 0, 1, 1]] with limits ±1: column lengths 1, 1, 1, √3 (size
+#: Σ |g_j| = 3 + √3; row lengths √2, Frobenius √6); the facet spanned by g_1, g_2 is z = 2, through (0, 0, 2).
+B_SIZE = np.array([[1.0, 0, 0, 1], [0, 1.0, 0, 1], [0, 0, 1.0, 1]])
+
+
+@pytest.mark.parametrize("unit", [1.0, 1e-3])
+def test_origin_tolerance_is_relative_to_the_sets_size(unit):
+    """Origin (0, 0, 2 + δ) beyond the facet z = 2 by δ: accepted for δ = 0.9 e-9 (3 + √3), refused for δ = 1.1 e-9
+    (3 + √3), in units of B; the same as AttainableMomentSet (B scaled by 1e-3: no floor of 1 on the size)."""
+    B = unit * B_SIZE
+    size = unit * (3 + np.sqrt(3.0))
+    for factor, inside in ((0.9, True), (1.1, False)):
+        origin = [0.0, 0.0, 2 * unit + factor * 1e-9 * size]
+        if inside:
+            tris = pt.hull_triangles(B, -np.ones(4), np.ones(4), origin)
+            AttainableMomentSet(B, -np.ones(4), np.ones(4), origin=origin)
+            assert pt.ray_scale_paper_triangles(tris, [[0, 0, 1.0]])[0] == 0.0
+        else:
+            with pytest.raises(OriginOutsideError, match="outside the set by"):
+                pt.hull_triangles(B, -np.ones(4), np.ones(4), origin)
+            with pytest.raises(OriginOutsideError):
+                AttainableMomentSet(B, -np.ones(4), np.ones(4), origin=origin)
+
+
+def test_origin_tolerance_counts_the_centre_of_a_set_far_from_zero():
+    """B = I, u in [100, 101]: size max(Σ |g_j|, |c|_max) = 100.5; (101 + 5e-8, 100.5, 100.5) is accepted (5e-8 <
+    1.005e-7), (101 + 2e-7, ...) refused, as by AttainableMomentSet."""
+    lo, hi = np.full(3, 100.0), np.full(3, 101.0)
+    pt.hull_triangles(np.eye(3), lo, hi, [101.0 + 5e-8, 100.5, 100.5])
+    AttainableMomentSet(np.eye(3), lo, hi, origin=[101.0 + 5e-8, 100.5, 100.5])
+    with pytest.raises(OriginOutsideError):
+        pt.hull_triangles(np.eye(3), lo, hi, [101.0 + 2e-7, 100.5, 100.5])
+
+
+def test_flat_sets_and_their_rank_in_the_message():
+    """Rank 0 (no generator), rank 1 (one column), rank 2 of a rotated set 1e-12 thin relative to its 1e3 extent
+    (sv 1e3, 1, 1e-9: flat relative to the largest singular value, not to the second)."""
+    with pytest.raises(
+        FlatSetError, match=r"\(the generators have rank 0 < 3\): use method 'hrep'$"
+    ):
+        pt.hull_triangles(np.eye(3), np.ones(3), np.ones(3))
+    with pytest.raises(FlatSetError, match=r"rank 1 < 3"):
+        pt.hull_triangles(
+            np.array([[1.0, 0, 0], [0, 0, 0], [0, 0, 0]]), -np.ones(3), np.ones(3)
+        )
+    Q, _ = np.linalg.qr(np.array([[1.0, 2, 3], [-2, 1, 0.5], [0.3, -1, 2]]))
+    for sv in ((1e3, 1.0, 1e-9), (1e3, 1e3, 1e-9)):
+        B = Q @ np.diag(sv) @ Q.T
+        assert AttainableMomentSet(B, -np.ones(3), np.ones(3)).is_flat
+        with pytest.raises(FlatSetError, match=r"rank 2 < 3"):
+            pt.hull_triangles(B, -np.ones(3), np.ones(3))
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="hull_triangles' rank test reads only the plain singular values; the set's "
+    "own rank also reads them with B's rows scaled, and sees this set whole",
+)
+def test_a_set_in_mixed_units_is_full_dimensional_for_the_paper_solver_too():
+    """B = diag(1e3, 1, 1e-9) (rows in very different units): AttainableMomentSet is full-dimensional and hrep gives
+    λ(e_x) = 1e3, λ(e_z) = 1e-9; the paper's solver should agree, not call the set flat."""
+    ams = AttainableMomentSet(np.diag([1e3, 1.0, 1e-9]), -np.ones(3), np.ones(3))
+    assert not ams.is_flat
+    assert_allclose(
+        pt.paper_triangles_scale(ams, [[1.0, 0, 0], [0, 0, 1.0]]),
+        [1e3, 1e-9],
+        rtol=1e-12,
+    )
+
+
+def _vertex_rows(tris: np.ndarray) -> set[tuple[float, ...]]:
+    return {tuple(v) for v in tris.reshape(-1, 3)}
+
+
+def test_vertices_auto_is_corners_up_to_12_effectors_and_minkowski_above():
+    """The triangles' vertices are bit for bit the points of the source: the mapped corners B u (m = 12), the
+    Minkowski sums (m = 13, and vertices='minkowski'), the set's closed-form vertices (vertices='ams')."""
+    ams = random_set(3, 12, seed=1)
+    corners = pt._box_corners(ams.u_min, ams.u_max) @ ams.B.T - ams.origin
+    auto = tris_of(ams)
+    assert _vertex_rows(auto) <= {tuple(v) for v in corners}
+    assert np.array_equal(auto, tris_of(ams, vertices="corners"))
+    ams = random_set(3, 13, seed=1)
+    mink = {
+        tuple(v) for v in pt._minkowski_points(ams.generators, ams.centre) - ams.origin
+    }
+    closed = {tuple(v) for v in np.asarray(ams.vertices) - ams.origin}
+    assert (
+        len(mink & closed) < len(mink) // 2
+    )  # the two sources differ in their last bits
+    assert _vertex_rows(tris_of(ams)) == mink
+    assert _vertex_rows(tris_of(ams, vertices="minkowski")) == mink
+    assert _vertex_rows(tris_of(ams, vertices="ams")) == closed
+    assert _vertex_rows(tris_of(ams, vertices="corners")) <= {
+        tuple(v) for v in pt._box_corners(ams.u_min, ams.u_max) @ ams.B.T - ams.origin
+    }
+
+
+def test_twenty_effectors_are_the_corner_limit():
+    """vertices='corners' enumerates 2^20 corners for m = 20 (the limit, allowed): generic, m (m - 1) facets, two
+    triangles each."""
+    B = np.random.default_rng(0).standard_normal((3, 20))
+    tris = pt.hull_triangles(B, -np.ones(20), np.ones(20), vertices="corners")
+    assert tris.shape == (2 * 20 * 19, 3, 3)
+
+
+def test_vertices_message_lists_the_sources():
+    with pytest.raises(InputError) as info:
+        pt.hull_triangles(np.eye(3), -np.ones(3), np.ones(3), vertices="qhull")
+    assert (
+        str(info.value)
+        == "vertices must be one of 'auto', 'corners', 'minkowski', 'ams'; got 'qhull'"
+    )
+
+
+def test_vertices_ams_checks_the_origin_with_the_set():
+    """vertices='ams' builds the AttainableMomentSet with the origin, so an origin outside is refused by the set
+    itself (its message names the facet, by 1e-6 here) before any triangle exists."""
+    with pytest.raises(
+        OriginOutsideError,
+        match=r"^origin lies outside the set by 1e-06 beyond the facet with normal",
+    ):
+        pt.hull_triangles(
+            np.eye(3), -np.ones(3), np.ones(3), [1.0 + 1e-6, 0, 0], vertices="ams"
+        )
+    with pytest.raises(
+        OriginOutsideError,
+        match=r"^origin lies outside the set by 1e-06 beyond the triangle",
+    ):
+        pt.hull_triangles(
+            np.eye(3), -np.ones(3), np.ones(3), [1.0 + 1e-6, 0, 0], vertices="corners"
+        )
+
+
+def test_sliver_triangles_above_the_degenerate_tolerance_are_kept():
+    """m = 5, columns 0 and 1 parallel to 1e-12: qhull gives all m (m - 1) = 20 parallelograms, the sliver one with
+    triangles 1.4e-13 of the scale high (largest vertex distance; above DEGENERATE_TOL = 1e-13, below 1e-13 times
+    the vertices' Frobenius norm): 40 triangles kept, also with B scaled by 1e-3 (the tolerance is relative)."""
+    rng = np.random.default_rng(3)
+    B = rng.standard_normal((3, 5))
+    B[:, 1] = B[:, 0] + 1e-12 * rng.standard_normal(3)
+    for unit in (1.0, 1e-3):
+        tris = pt.hull_triangles(unit * B, -np.ones(5), np.ones(5))
+        assert tris.shape == (40, 3, 3), unit
+        _, heights = pt._stable_normals(tris)
+        scale = np.max(np.linalg.norm(tris, axis=2))
+        assert 1e-13 * scale < np.min(heights) < 2e-13 * scale
+
+
+def test_origin_outside_message_gives_the_normal_to_four_decimals():
+    """Origin 1e-6 beyond the facet of B_SIZE with normal (0, -1, 1)/√2 (through (0, -1, 1), offset √2)."""
+    origin = np.array([0.0, -1.0, 1.0]) + 1e-6 * np.array([0.0, -1.0, 1.0]) / np.sqrt(
+        2.0
+    )
+    with pytest.raises(OriginOutsideError) as info:
+        pt.hull_triangles(B_SIZE, -np.ones(4), np.ones(4), origin)
+    message = str(info.value)
+    assert re.match(
+        r"^origin lies outside the set by 1e-06 beyond the triangle with normal \[.*-0\.7071 +0\.7071\]; "
+        r"expected a point B u with u_min <= u <= u_max$",
+        message,
+    ), message
+
+
+def test_rodrigues_at_a_right_angle_to_x_is_the_papers_formula():
+    """q = (0, 0.6, 0.8): c = 0, so 1 + c = 1 and equation 6 applies as written: R = [[0, .6, .8], [-.6, .64, -.48],
+    [-.8, -.48, .36]] (by hand from c I + [v]x + v v^T, v = (0, 0.8, -0.6))."""
+    R = pt.rodrigues_to_x(np.array([[0.0, 0.6, 0.8]]))[0]
+    assert_allclose(
+        R, [[0.0, 0.6, 0.8], [-0.6, 0.64, -0.48], [-0.8, -0.48, 0.36]], atol=1e-16
+    )
