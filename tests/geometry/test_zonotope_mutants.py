@@ -3,6 +3,8 @@ alloc/geometry/zonotope.py and ams.py asked for; every expected number is derive
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
@@ -172,3 +174,46 @@ def test_a_point_set_has_empty_facets_and_every_equality():
     assert_allclose(np.abs(ams.normals) @ np.ones(3), np.ones(6), rtol=1e-15)
     assert_allclose(np.abs(ams.normals).sum(axis=0), [2.0, 2.0, 2.0], rtol=1e-15)
     assert ams.offsets.tolist() == [0.0] * 6
+
+
+def test_origin_outside_message_gives_the_facets_normal_to_four_decimals():
+    """B = [[1, 0, 0, 1], [0, 1, 0, 1], [0, 0, 1, 1]], limits ±1: the facet spanned by e1 and (1, 1, 1) has normal
+    (0, -1, 1)/√2 and passes through (0, -1, 1); an origin 1e-6 beyond it is refused with that normal."""
+    B = np.array([[1.0, 0, 0, 1], [0, 1.0, 0, 1], [0, 0, 1.0, 1]])
+    origin = np.array([0.0, -1.0, 1.0]) + 1e-6 * np.array([0.0, -1.0, 1.0]) / np.sqrt(
+        2.0
+    )
+    with pytest.raises(OriginOutsideError) as info:
+        AttainableMomentSet(B, -np.ones(4), np.ones(4), origin=origin)
+    message = str(info.value)
+    assert re.match(
+        r"^origin lies outside the set by 1e-06 beyond the facet with normal \[.*-0\.7071 +0\.7071\]; "
+        r"expected a point B u with u_min <= u <= u_max$",
+        message,
+    ), message
+
+
+def test_the_sets_size_by_hand():
+    """size = max(Σ_j |g_j|, max |c|, 1e-300): 3 + √3 for B = [[1, 0, 0, 1], [0, 1, 0, 1], [0, 0, 1, 1]] (limits
+    ±1; row lengths would give 3 √2), 1e-3 times that scaled by 1e-3 (no floor of 1), 100.5 for B = I with u in
+    [100, 101] (the centre counts), 1e-300 for the point 0."""
+    B = np.array([[1.0, 0, 0, 1], [0, 1.0, 0, 1], [0, 0, 1.0, 1]])
+    assert_allclose(
+        AttainableMomentSet(B, -np.ones(4), np.ones(4)).size,
+        3 + np.sqrt(3.0),
+        rtol=1e-15,
+    )
+    assert_allclose(
+        AttainableMomentSet(1e-3 * B, -np.ones(4), np.ones(4)).size,
+        1e-3 * (3 + np.sqrt(3.0)),
+        rtol=1e-15,
+    )
+    far = AttainableMomentSet(
+        np.eye(3), np.full(3, 100.0), np.full(3, 101.0), origin=np.full(3, 100.5)
+    )
+    assert far.size == 100.5
+    assert AttainableMomentSet(np.eye(3), np.zeros(3), np.zeros(3)).size == 1e-300
+    assert (
+        AttainableMomentSet(np.eye(3), -np.ones(3), np.ones(3)).facets.signs.dtype
+        == np.int8
+    )
