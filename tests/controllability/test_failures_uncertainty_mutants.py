@@ -480,7 +480,9 @@ def test_hover_violation_is_the_distance_beyond_qhull_s_most_violated_facet():
 def quad_analysis():
     """quad4 (ω_min = 50 rad/s), every single rotor off: hover is lost in each case (built per test, so that every
     test that reads it also runs the code)."""
-    return analyse_failures(QUAD, FAST.with_(n_phi=2, n_theta=2), order=1)
+    return analyse_failures(
+        QUAD, FAST.with_(n_phi=2, n_theta=2)
+    )  # the default order: single failures
 
 
 def test_a_lost_hover_case_reports_zero_scales_and_no_margins(quad_analysis):
@@ -663,3 +665,76 @@ def test_a_callers_list_of_failures_has_no_order_and_is_sorted_worst_first():
             == c.exact.disturbance_points_outside
         )
         assert c.to_dict()["hover_violation"] == 0.0 and c.hover_violation == 0.0
+
+
+def test_failed_ams_uses_the_tilts_it_is_given():
+    """Untilted rotors with P1 off: the set of the other seven untilted columns (the same volume and support), not the
+    plant file's tilts."""
+    from alloc.aircraft import effectiveness_matrix, hover_point
+    from alloc.controllability.failures import failed_ams
+    from alloc.geometry import AttainableMomentSet
+
+    channels = ("n_z", "p_dot", "r_dot")
+    tilts = np.zeros(8)
+    ams, violation = failed_ams(EVTOL, Failure((0,)), tilts, channels)
+    B = effectiveness_matrix(EVTOL, tilts, channels)[:, 1:]
+    ref = AttainableMomentSet(
+        B, EVTOL.u_min[1:], EVTOL.u_max[1:], origin=hover_point(channels)
+    )
+    assert violation == 0.0
+    assert_allclose(ams.volume, ref.volume, rtol=1e-12)
+    d = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.3, -0.2]])
+    assert_allclose(ams.support(d), ref.support(d), rtol=1e-12)
+    tilted, _ = failed_ams(EVTOL, Failure((0,)), None, channels)
+    assert (
+        abs(tilted.volume / ref.volume - 1) > 1e-3
+    )  # the plant's 5° tilts give another set
+
+
+def test_analyse_failures_passes_tilts_requirements_map_and_progress_through():
+    """Untilted evtol8 with P1 off and P2 stuck: each case's ACAI is that of its own failed set with the given tilts,
+    the nominal analysis is that of the given requirements and tilts, the caller's map runs the cases and, without
+    a map, progress counts them; a given nominal analysis is reused as it is."""
+    from alloc.allocation.acai import acai
+    from alloc.controllability.failures import failed_ams
+    from alloc.controllability.rms import analyse
+
+    req = FAST.with_(n_phi=2, n_theta=2)
+    tilts = np.zeros(8)
+    failures = [Failure((0,)), Failure((1,), "stuck", 400.0)]
+    ticks: list[int] = []
+    analysis = analyse_failures(
+        EVTOL, req, failures=failures, tilts=tilts, progress=ticks.append
+    )
+    assert ticks == [1, 1]
+    nominal = analyse(EVTOL, req, tilts=tilts)
+    assert analysis.nominal.requirements == req
+    assert (
+        analysis.nominal.min_margin == nominal.min_margin
+        and analysis.nominal.mean_margin == nominal.mean_margin
+    )
+    for case in analysis.cases:
+        ams, _ = failed_ams(EVTOL, case.failure, tilts, analysis.nominal.channels)
+        assert case.acai == acai(ams) and np.isfinite(case.acai)
+        assert case.margin.shape == (nominal.n_directions,) and case.exact is not None
+    tilted = analyse_failures(EVTOL, req, failures=failures)
+    assert all(
+        a.acai != b.acai
+        for a, b in zip(
+            sorted(analysis.cases, key=lambda c: c.label),
+            sorted(tilted.cases, key=lambda c: c.label),
+        )
+    )
+    calls: list[int] = []
+
+    def my_map(fn, items):
+        items = list(items)
+        calls.append(len(items))
+        return [fn(x) for x in items]
+
+    again = analyse_failures(
+        EVTOL, req, failures=failures, tilts=tilts, rms=nominal, map=my_map
+    )
+    assert calls == [2]
+    assert again.nominal is nominal
+    assert [c.acai for c in again.cases] == [c.acai for c in analysis.cases]
