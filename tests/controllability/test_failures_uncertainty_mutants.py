@@ -738,3 +738,82 @@ def test_analyse_failures_passes_tilts_requirements_map_and_progress_through():
     assert calls == [2]
     assert again.nominal is nominal
     assert [c.acai for c in again.cases] == [c.acai for c in analysis.cases]
+
+
+def test_each_sample_is_the_analysis_of_its_own_plant_with_the_callers_settings():
+    """Sobol, seed 3, untilted rotors, a caller's map: every sample's margins and scales equal an independent
+    analysis of its perturbed plant (CG moved, aerodynamics moved and scaled, same tilts); the result records the
+    sampler, seed, plant, sorted parameters, requirements and directions; without a map progress counts samples."""
+    from alloc.aircraft.trim import default_aero_model
+    from alloc.controllability.rms import analyse, query_directions
+
+    req = FAST.with_(n_phi=2, n_theta=2)
+    tilts = np.zeros(8)
+    calls: list[int] = []
+
+    def my_map(fn, items):
+        items = list(items)
+        calls.append(len(items))
+        return [fn(x) for x in items]
+
+    res = unc.analyse_uncertainty(
+        EVTOL, req, n_samples=4, seed=3, sampler="sobol", tilts=tilts, map=my_map
+    )
+    assert calls == [4]
+    assert (res.sampler, res.seed, res.plant_name, res.n_samples) == (
+        "sobol",
+        3,
+        "evtol8",
+        4,
+    )
+    assert (
+        res.parameters == tuple(sorted(EVTOL.uncertainty)) and res.requirements == req
+    )
+    assert np.array_equal(res.directions, query_directions(req))
+    samples = sample_parameters(EVTOL, 4, seed=3, sampler="sobol")
+    for i, sample in enumerate(samples):
+        assert all(np.array_equal(sample[k], res.samples[i][k]) for k in sample)
+        plant = perturbed_plant(EVTOL, sample)
+        model = ScaledAero(
+            MovedCentreAero(
+                default_aero_model(EVTOL), sample["cg_offset_m"], plant.aero
+            ),
+            sample["aero_scale"][0],
+        )
+        again = analyse(plant, req, tilts=tilts, aero=model)
+        assert np.array_equal(res.margins[i], again.margin)
+        assert res.required_scales[i] == again.exact.required_scale
+        assert res.disturbance_scales[i] == again.exact.disturbance_scale
+    ticks: list[int] = []
+    serial = unc.analyse_uncertainty(
+        EVTOL,
+        req,
+        n_samples=4,
+        seed=3,
+        sampler="sobol",
+        tilts=tilts,
+        progress=ticks.append,
+    )
+    assert ticks == [1, 1, 1, 1]
+    assert np.array_equal(serial.margins, res.margins)
+
+
+def test_default_requirements_and_lost_hover_samples():
+    """Without requirements the paper's are used (3456 directions); a sample that cannot hover has -inf margins
+    along every one of them and zero scales."""
+    heavy = replace(
+        EVTOL,
+        uncertainty={
+            "mass_kg": {
+                "distribution": "uniform",
+                "low": np.array([200.0]),
+                "high": np.array([201.0]),
+            }
+        },
+    )
+    res = unc.analyse_uncertainty(heavy, n_samples=1, seed=0)
+    assert res.requirements == Requirements()
+    assert res.margins.shape == (1, 3456) and np.all(res.margins == -np.inf)
+    assert res.required_scales.tolist() == [
+        0.0
+    ] and res.disturbance_scales.tolist() == [0.0]
