@@ -4,6 +4,7 @@ asked for: labels, limits and messages by hand, hover loss against qhull, report
 from __future__ import annotations
 
 import re
+import warnings
 from dataclasses import replace
 
 import numpy as np
@@ -305,7 +306,11 @@ def test_perturbed_plant_refuses_impossible_samples():
 def test_quantiles_keep_minus_infinity_of_lost_samples():
     """x = (-inf, -inf, 1, 2, 3): the 5 % and 50 % quantiles by linear interpolation (positions 0.2 and 2) are -inf and 1;
     95 % (position 3.8) is 2.8."""
-    got = unc._quantiles(np.array([3.0, -np.inf, 1.0, -np.inf, 2.0]), (0.05, 0.5, 0.95))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # -inf - -inf inside the interpolation is silent
+        got = unc._quantiles(
+            np.array([3.0, -np.inf, 1.0, -np.inf, 2.0]), (0.05, 0.5, 0.95)
+        )
     assert got[0] == -np.inf and got[1] == 1.0
     assert_allclose(got[2], 2.8, rtol=1e-15)
     assert_allclose(
@@ -318,7 +323,7 @@ def hand_result() -> UncertaintyResult:
     margins = np.array([[0.5, -0.25], [1.0, 0.75], [-np.inf, -np.inf]])
     return UncertaintyResult(
         margins=margins,
-        directions=np.array([[1.0, 0.0], [0.0, 1.0]]),
+        directions=np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]),
         samples=[{}, {}, {}],
         sampler="sobol",
         seed=7,
@@ -418,7 +423,7 @@ def test_npz_of_a_hand_result(tmp_path):
     assert_allclose(data["probability_error"], [np.sqrt(2 / 27)] * 2, rtol=1e-15)
     assert np.array_equal(data["required_scales"], [0.9, 1.0, 0.0])
     assert np.array_equal(data["disturbance_scales"], [1.5, 2.0, 0.0])
-    assert np.array_equal(data["directions"], np.eye(2))
+    assert np.array_equal(data["directions"], np.eye(2, 3))
 
 
 def test_convergence_by_hand():
@@ -817,3 +822,108 @@ def test_default_requirements_and_lost_hover_samples():
     assert res.required_scales.tolist() == [
         0.0
     ] and res.disturbance_scales.tolist() == [0.0]
+
+
+class IntegerAero:
+    """A model giving integer coefficients C_F = (1, 2, 3), moments 0."""
+
+    def coefficients(self, alpha_rad: np.ndarray, beta_rad: np.ndarray) -> np.ndarray:
+        return np.tile(np.array([1, 2, 3, 0, 0, 0]), (np.size(alpha_rad), 1))
+
+
+def test_moved_centre_of_an_integer_model_is_float():
+    got = MovedCentreAero(IntegerAero(), [0.0, 0.0, 0.1], EVTOL.aero).coefficients(
+        np.zeros(1), np.zeros(1)
+    )
+    assert got.dtype == np.float64
+    assert_allclose(
+        got, [[1.0, 2.0, 3.0, 0.2 / 3.6, -0.1 / 0.31, 0.0]], rtol=1e-15, atol=1e-17
+    )
+
+
+def test_samplers_seeds_and_the_normal_transform():
+    """The default seed is 0; a seed repeats its samples, another seed differs; Sobol differs from the Latin
+    hypercube; scrambled Sobol keeps off the bounds; a normal parameter ranks its samples like a uniform one drawn
+    from the same column (both transforms increase with u)."""
+
+    def col(samples, name):
+        return np.array([v[name][0] for v in samples])
+
+    assert np.array_equal(
+        col(sample_parameters(EVTOL, 4), "mass_kg"),
+        col(sample_parameters(EVTOL, 4, seed=0), "mass_kg"),
+    )
+    a, b = sample_parameters(EVTOL, 5, seed=3), sample_parameters(EVTOL, 5, seed=3)
+    assert np.array_equal(col(a, "mass_kg"), col(b, "mass_kg"))
+    assert not np.array_equal(
+        col(a, "mass_kg"), col(sample_parameters(EVTOL, 5, seed=4), "mass_kg")
+    )
+    sob = sample_parameters(EVTOL, 8, seed=1, sampler="sobol")
+    assert not np.array_equal(
+        col(sob, "mass_kg"), col(sample_parameters(EVTOL, 8, seed=1), "mass_kg")
+    )
+    assert (
+        np.min(col(sob, "mass_kg") - 23.5) > 1e-6
+        and np.min(27.5 - col(sob, "mass_kg")) > 1e-6
+    )
+    normal = replace(
+        EVTOL,
+        uncertainty={"thrust_coefficient": EVTOL.uncertainty["thrust_coefficient"]},
+    )
+    uniform = replace(
+        EVTOL,
+        uncertainty={
+            "thrust_coefficient": {
+                "distribution": "uniform",
+                "low": np.array([0.08]),
+                "high": np.array([0.1]),
+            }
+        },
+    )
+    z = col(sample_parameters(normal, 50, seed=2), "thrust_coefficient")
+    u = col(sample_parameters(uniform, 50, seed=2), "thrust_coefficient")
+    assert np.array_equal(np.argsort(z), np.argsort(u))
+
+
+def test_light_plants_and_missing_surfaces_are_perturbed():
+    """A 0.5 kg sample is a valid mass; a CG offset leaves absent surfaces and bodies absent."""
+    from dataclasses import replace as dc_replace
+
+    assert perturbed_plant(EVTOL, {"mass_kg": np.array([0.5])}).mass_kg == 0.5
+    bare = replace(
+        EVTOL, aero=dc_replace(EVTOL.aero, horizontal_tail=None, fuselage=None)
+    )
+    p = perturbed_plant(bare, {"cg_offset_m": np.array([0.1, 0.0, 0.0])})
+    assert p.aero.horizontal_tail is None and p.aero.fuselage is None
+    assert_allclose(
+        p.aero.wing.position_m, EVTOL.aero.wing.position_m - [0.1, 0.0, 0.0], atol=1e-16
+    )
+
+
+def test_analyse_uncertainty_defaults_and_its_memory_guard(monkeypatch):
+    """Defaults: 100 samples, seed 0; the report carries the requirements; the memory guard sees the real count and
+    the per-sample estimate 8 n_directions + 2000 bytes (432 directions: 5456 bytes)."""
+    from alloc.runtime import memory
+
+    req = FAST.with_(n_phi=2, n_theta=2)
+    seen: list[int] = []
+
+    def no_analysis(fn, items, map, progress):
+        seen.append(len(items))
+        return [(np.zeros(req.n_directions), 1.0, 1.0) for _ in items]
+
+    monkeypatch.setattr(unc, "run_map", no_analysis)
+    res = unc.analyse_uncertainty(EVTOL, req)
+    assert seen == [100] and res.n_samples == 100 and res.seed == 0
+    assert all(
+        np.array_equal(x["mass_kg"], y["mass_kg"])
+        for x, y in zip(res.samples, sample_parameters(EVTOL, 100))
+    )
+    assert res.to_dict()["requirements"] == req.to_dict()
+    monkeypatch.setattr(memory, "available_memory", lambda: 1e9)
+    assert FAST.n_directions == 432
+    with pytest.raises(
+        InputError,
+        match=r"^1,000,000 samples needs about 5.46 GB of memory \(1e\+06 x 5456 bytes\)",
+    ):
+        unc.analyse_uncertainty(EVTOL, FAST, n_samples=1_000_000)
