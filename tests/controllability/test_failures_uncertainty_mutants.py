@@ -398,9 +398,11 @@ def test_summary_of_a_hand_result():
         required_scales=np.array([1.0]),
         disturbance_scales=np.array([1.0]),
     )
-    assert np.isnan(
-        one.to_dict()["required_scale"]["mc_standard_error"]
-    )  # one sample: no error estimate
+    with warnings.catch_warnings():
+        warnings.simplefilter(
+            "error"
+        )  # one sample: no error estimate, and no "degrees of freedom <= 0" warning
+        assert np.isnan(one.to_dict()["required_scale"]["mc_standard_error"])
     assert one.to_dict()["directions_with_probability_below_1"] == 0
 
 
