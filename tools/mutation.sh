@@ -25,7 +25,8 @@
 # The numpy ray kernel is forced (ALLOC_RAY_KERNEL=numpy): mutmut's trampolines
 # cannot run inside numba-compiled code, so alloc/geometry/_numba_ray.py is not
 # mutated and the [numba] test parameters are deselected; so are the tests of the
-# command line (-k "not command"), which are slow and judge no science.
+# command line (-k "not command") and the executor-equality sweep (a Dask cluster per mutant), which
+# are slow and judge no science.
 set -euo pipefail
 
 group=${1:?usage: tools/mutation.sh GROUP [MUTANT_PATTERN ...]}
@@ -38,7 +39,7 @@ children=${MUTMUT_CHILDREN:-2}
 case $group in
   geometry)
     mutate="alloc/geometry/zonotope.py alloc/geometry/ams.py alloc/geometry/hull.py alloc/geometry/triangles.py alloc/geometry/kernels.py"
-    tests="tests/geometry/test_ams.py tests/geometry/test_kernels.py tests/geometry/test_triangles_paper.py tests/geometry/test_geometry_values.py" ;;
+    tests="tests/geometry/test_ams.py tests/geometry/test_kernels.py tests/geometry/test_triangles_paper.py tests/geometry/test_geometry_values.py tests/geometry/test_triangles_mutants.py tests/geometry/test_zonotope_mutants.py" ;;
   rays)
     mutate="alloc/rays/geometric.py alloc/rays/solve.py"
     tests="tests/rays/test_rays.py tests/rays/test_ray_values.py" ;;
@@ -56,10 +57,10 @@ case $group in
     tests="tests/controllability/test_design.py" ;;
   failures)
     mutate="alloc/controllability/failures.py"
-    tests="tests/controllability/test_failures_uncertainty.py" ;;
+    tests="tests/controllability/test_failures_uncertainty.py tests/controllability/test_failures_uncertainty_mutants.py" ;;
   uncertainty)
     mutate="alloc/controllability/uncertainty.py"
-    tests="tests/controllability/test_uncertainty_effects.py" ;;
+    tests="tests/controllability/test_uncertainty_effects.py tests/controllability/test_failures_uncertainty_mutants.py" ;;
   aircraft)
     mutate="alloc/aircraft/trim.py alloc/aircraft/rotors.py alloc/aircraft/channels.py alloc/aircraft/frames.py"
     tests="tests/aircraft/test_aircraft.py tests/controllability/test_disturbance_values.py tests/aircraft/test_aircraft_mutants.py" ;;
@@ -90,7 +91,7 @@ for t in $tests; do [ -e "$repo/$t" ] && existing_tests="$existing_tests $t"; do
   echo "    -p"
   echo "    no:cacheprovider"
   echo "    -k"
-  echo "    not numba and not command"
+  echo "    not numba and not command and not sweeps_are_identical"
 } > "$work/setup.cfg"
 
 cd "$work"

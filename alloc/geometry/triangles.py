@@ -100,6 +100,7 @@ from ..errors import (
     SetTooLargeError,
     ShapeError,
 )
+from . import zonotope as zt
 from .ams import ORIGIN_TOL, AttainableMomentSet
 
 __all__ = [
@@ -322,7 +323,10 @@ def hull_triangles(
     # The set's size as AttainableMomentSet measures it, for the same origin tolerance.
     size = float(max(np.sum(np.linalg.norm(generators, axis=0)), np.max(np.abs(centre)), 1e-300))
     sv = np.linalg.svd(generators, compute_uv=False)
-    rank = int(np.sum(sv > RANK_TOL * sv[0])) if sv.size and sv[0] > 0 else 0
+    plain_rank = int(np.sum(sv > RANK_TOL * sv[0])) if sv.size and sv[0] > 0 else 0
+    # AttainableMomentSet's rank: also read with the rows scaled, so rows in very different units
+    # (e.g. 1e3 and 1e-9) are not taken for a flat set.
+    rank = plain_rank if plain_rank == 3 else int(zt._reduce(generators).shape[1])
     if rank < 3:
         raise FlatSetError(
             f"the paper's triangles solver needs a full-dimensional set; this one is flat "
@@ -347,8 +351,11 @@ def hull_triangles(
     rel = points - origin
     from scipy.spatial import ConvexHull, QhullError  # on use: keeps import alloc light
 
+    # Rows in very different units: qhull sees the points with each row divided by its generators' largest
+    # entry (a positive diagonal map keeps the hull's faces, so its simplices index the same triangles).
+    row_scale = np.max(np.abs(generators), axis=1) if plain_rank < 3 else np.ones(3)
     try:
-        hull = ConvexHull(rel)
+        hull = ConvexHull(rel / row_scale)
     except QhullError as exc:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else "no message"
         raise AllocError(f"qhull failed on the {rel.shape[0]} points of the set: {first}") from None

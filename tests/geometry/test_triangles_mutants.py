@@ -598,11 +598,6 @@ def test_flat_sets_and_their_rank_in_the_message():
             pt.hull_triangles(B, -np.ones(3), np.ones(3))
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="hull_triangles' rank test reads only the plain singular values; the set's "
-    "own rank also reads them with B's rows scaled, and sees this set whole",
-)
 def test_a_set_in_mixed_units_is_full_dimensional_for_the_paper_solver_too():
     """B = diag(1e3, 1, 1e-9) (rows in very different units): AttainableMomentSet is full-dimensional and hrep gives
     λ(e_x) = 1e3, λ(e_z) = 1e-9; the paper's solver should agree, not call the set flat."""
@@ -613,6 +608,11 @@ def test_a_set_in_mixed_units_is_full_dimensional_for_the_paper_solver_too():
         [1e3, 1e-9],
         rtol=1e-12,
     )
+    rng = np.random.default_rng(8)
+    B = np.diag([1e3, 1.0, 1e-9]) @ rng.normal(size=(3, 7))  # rows in mixed units, generic directions
+    mixed = AttainableMomentSet(B, -np.ones(7), np.ones(7))
+    d = rng.normal(size=(200, 3)) * [1e3, 1.0, 1e-9]
+    assert_allclose(pt.paper_triangles_scale(mixed, d), boundary_scale(mixed, d, method="hrep"), rtol=1e-8)
 
 
 def _vertex_rows(tris: np.ndarray) -> set[tuple[float, ...]]:
