@@ -75,7 +75,7 @@ def compiled_kernels_loaded() -> bool:
     the module first makes every ``hrep`` row time the compiled kernel a
     long-running process uses, whatever the benchmarks' order.
     """
-    return kernels._numba_module() is not None
+    return kernels.load_compiled()
 
 
 @pytest.fixture(scope="session")

@@ -59,6 +59,7 @@ __all__ = [
     "ENV_VAR",
     "FIRST_LOAD_SCORES",
     "call_backend",
+    "load_compiled",
     "BACKENDS",
     "TILE_ELEMENTS",
     "kernel_backend",
@@ -103,6 +104,15 @@ def numba_available() -> bool:
 #: optimizer) every ``auto`` call uses it.
 FIRST_LOAD_SCORES = 50_000_000
 _auto_scores = 0  # scores of the auto calls so far that ran numpy while the compiled module was not loaded
+
+
+def load_compiled() -> bool:
+    """Load the compiled kernels now (importing numba), so every later ``auto`` call uses them.
+
+    For timing harnesses and long loops that should not start on the numpy
+    kernel (:func:`call_backend`).  Returns whether numba is installed.
+    """
+    return _numba_module() is not None
 
 
 def call_backend(n_scores: int) -> str:

@@ -26,6 +26,7 @@ from .._validate import as_directions
 from ..errors import InputError
 from ..geometry.ams import AttainableMomentSet
 from ..geometry.directions import uniform_directions
+from ..geometry.kernels import kernel_backend, load_compiled
 from . import lp
 from .methods import EXACT_TOL, get_method
 from .solve import ALL_METHODS, available_methods, check_method, solve_rays
@@ -423,6 +424,8 @@ def verify(
     if tolerance is not None and not tolerance > 0:
         raise InputError(f"tolerance must be a positive number; got {tolerance!r}")
 
+    if kernel_backend() == "numba":
+        load_compiled()  # time the compiled hrep kernel a long run uses, not the numpy one of a first small call
     rng = np.random.default_rng(seed)
     raw: dict[str, tuple] = {}
     for m in order:
