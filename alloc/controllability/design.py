@@ -487,17 +487,20 @@ class DesignProblem:
         scale, _ = zt.ray_scale_hrep(*facets, d)
         return np.where(np.isfinite(scale), scale, 0.0)
 
-    def _hover_facets(self, tilts: np.ndarray, limits: tuple[np.ndarray, np.ndarray] | None) -> tuple[np.ndarray, np.ndarray] | None:
-        """The AMS's facets seen from hover, ``normals @ (x - hover) <= offsets``; None when the AMS is flat or hover is outside."""
+    def _generators(self, tilts: np.ndarray, limits: tuple[np.ndarray, np.ndarray] | None) -> tuple[np.ndarray, np.ndarray]:
+        """The AMS as the zonotope ``centre + G s``, ``|s| <= 1``: G (k, n_rotors) and its absolute centre (k,)."""
         u_min, u_max = (self.plant.u_min, self.plant.u_max) if limits is None else limits
         B = self.effectiveness(tilts)
-        G = B * ((u_max - u_min) / 2.0)
+        return B * ((u_max - u_min) / 2.0), B @ ((u_max + u_min) / 2.0)
+
+    def _hover_facets(self, tilts: np.ndarray, limits: tuple[np.ndarray, np.ndarray] | None) -> tuple[np.ndarray, np.ndarray] | None:
+        """The AMS's facets seen from hover, ``normals @ (x - hover) <= offsets``; None when the AMS is flat or hover is outside."""
+        G, centre = self._generators(tilts, limits)
         sv = np.linalg.svd(G, compute_uv=False)
         if sv[-1] <= zt.RANK_TOL * sv[0]:
             # A flat AMS (rank-deficient B) has λ = 0 off its plane, so it cannot cover a
             # full-dimensional RMS: count the design as infeasible, never as infinitely good.
             return None
-        centre = B @ ((u_max + u_min) / 2.0)
         # Repeated facets cannot change a ray's exit, so the merge of zonotope_facets is skipped here.
         normals, raw_offsets = facets_for_rays(G, centre - self._origin)
         size = max(float(np.sum(np.linalg.norm(G, axis=0))), float(np.max(np.abs(centre))), 1e-300)
@@ -565,10 +568,7 @@ class DesignProblem:
         The same steps as :meth:`_hover_facets` and :meth:`_cost_of_facets`;
         a facet through hover (λ = 0 possible) falls back to the λ route.
         """
-        u_min, u_max = (self.plant.u_min, self.plant.u_max) if limits is None else limits
-        B = self.effectiveness(tilts)
-        G = B * ((u_max - u_min) / 2.0)
-        centre = B @ ((u_max + u_min) / 2.0)
+        G, centre = self._generators(tilts, limits)
         kernel = _numba_module()
         k, m = G.shape
         pairs = m if k == 2 else m * (m - 1) // 2
@@ -579,9 +579,8 @@ class DesignProblem:
         )
         if status == kernel.OK:
             return float(cost)
-        if status == kernel.TOUCHING:
-            scale, _ = zt.ray_scale_hrep(normals[: 2 * kept], offsets[: 2 * kept], self._cost_directions)
-            return self._sum_inverse_factors(np.where(np.isfinite(scale), scale, 0.0), self._cost_required)
+        if status == kernel.TOUCHING:  # the snapped facets, a zero offset among them: the λ route
+            return self._cost_of_facets(normals[: 2 * kept], offsets[: 2 * kept])
         if status in (kernel.FLAT, kernel.OUTSIDE, kernel.UNBOUNDED):
             return INFEASIBLE_COST
         raise NonFiniteError(f"the design cost at tilts {np.degrees(tilts)} deg met a NaN or infinity")

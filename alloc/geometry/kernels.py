@@ -106,6 +106,11 @@ FIRST_LOAD_SCORES = 50_000_000
 _auto_scores = 0  # scores of the auto calls so far that ran numpy while the compiled module was not loaded
 
 
+def _requested() -> str:
+    """The backend ``ALLOC_RAY_KERNEL`` asks for, lower-cased (``"auto"`` when unset or empty; not validated here)."""
+    return os.environ.get(ENV_VAR, "auto").strip().lower() or "auto"
+
+
 def load_compiled() -> bool:
     """Load the compiled kernels now (importing numba), so every later ``auto`` call uses them.
 
@@ -137,8 +142,7 @@ def call_backend(n_scores: int) -> str:
         ``"numba"`` or ``"numpy"``.
     """
     global _auto_scores
-    requested = os.environ.get(ENV_VAR, "auto").strip().lower() or "auto"
-    if requested == "auto" and _NUMBA_MODULE not in sys.modules and _auto_scores + n_scores < FIRST_LOAD_SCORES:
+    if _requested() == "auto" and _NUMBA_MODULE not in sys.modules and _auto_scores + n_scores < FIRST_LOAD_SCORES:
         _auto_scores += n_scores
         return "numpy"  # without importing numba to ask whether it is there
     return kernel_backend()
@@ -167,7 +171,7 @@ def kernel_backend(backend: str | None = None) -> str:
     """
     source = "backend"
     if backend is None:
-        backend = os.environ.get(ENV_VAR, "auto").strip().lower() or "auto"
+        backend = _requested()
         source = f"environment variable {ENV_VAR}"
     if not isinstance(backend, str) or backend not in _CHOICES:
         raise InputError(f"{source} must be one of {', '.join(_CHOICES)}; got {backend!r}")
@@ -349,8 +353,7 @@ def ray_scale_inverse(
 def _tiled_maximum(weights: np.ndarray, d: np.ndarray, tile: int) -> np.ndarray:
     """``max_f weights_f . d`` per row of d, on tiles of at most ``tile`` products (the tiles of :func:`_tiled`)."""
     n, n_pos = d.shape[0], weights.shape[0]
-    rows = min(n, max(MIN_TILE_DIRECTIONS, tile // max(n_pos, 1)))
-    cols = min(n_pos, max(1, tile // max(rows, 1)))
+    rows, cols = _tile_shape(n, n_pos, tile)
     best = np.full(n, -np.inf)
     for start in range(0, n, max(rows, 1)):
         block = np.asfortranarray(d[start : start + rows])
@@ -398,14 +401,19 @@ def ray_scale_tiled(
     return _tiled(N, b, d, tol, int(tile_elements))
 
 
+def _tile_shape(n: int, n_pos: int, tile: int) -> tuple[int, int]:
+    """Directions and facets per tile of at most ``tile`` scores (at least ``MIN_TILE_DIRECTIONS`` directions)."""
+    rows = min(n, max(MIN_TILE_DIRECTIONS, tile // max(n_pos, 1)))
+    return rows, min(n_pos, max(1, tile // max(rows, 1)))
+
+
 def _tiled(N: np.ndarray, b: np.ndarray, d: np.ndarray, tol: float, tile: int) -> tuple[np.ndarray, np.ndarray]:
     n = d.shape[0]
     positive = np.flatnonzero(b > 0.0)
     touching = np.flatnonzero(b <= 0.0)
     weights = N[positive] / b[positive, None]  # (F+, r), C order: a block's transpose is a free view
     n_pos = positive.size
-    rows = min(n, max(MIN_TILE_DIRECTIONS, tile // max(n_pos, 1)))
-    cols = min(n_pos, max(1, tile // max(rows, 1)))
+    rows, cols = _tile_shape(n, n_pos, tile)
     scale = np.full(n, np.inf)
     facet = np.full(n, -1, dtype=np.intp)
     for start in range(0, n, max(rows, 1)):
