@@ -9,7 +9,15 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["body_from_control", "gravity_body", "flow_angles"]
+__all__ = ["body_from_control", "cross_rows", "gravity_body", "flow_angles"]
+
+
+def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross products ``a_i × b_i`` of (n, 3) arrays (numpy's cross costs more than the arithmetic here)."""
+    return np.stack(
+        [a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1], a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2], a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]],
+        axis=1,
+    )
 
 
 def body_from_control(phi: np.ndarray, theta: np.ndarray) -> np.ndarray:

@@ -21,6 +21,7 @@ from functools import cached_property
 import numpy as np
 
 from ..errors import DataFileError
+from .frames import cross_rows
 from ..runtime.data import builtin_plants, plant_path
 
 __all__ = [
@@ -172,14 +173,10 @@ class RotorArrays:
         """Stack the rotors' vectors (``k × v`` and ``k (k · v)`` computed as the rotation uses them)."""
         k = np.array([r.tilt_axis for r in rotors], dtype=float).reshape(-1, 3)
         v = np.array([r.thrust_axis for r in rotors], dtype=float).reshape(-1, 3)
-        cross = np.stack(
-            [k[:, 1] * v[:, 2] - k[:, 2] * v[:, 1], k[:, 2] * v[:, 0] - k[:, 0] * v[:, 2], k[:, 0] * v[:, 1] - k[:, 1] * v[:, 0]],
-            axis=1,
-        )
         arrays = cls(
             tilt_axis=k,
             thrust_axis=v,
-            tilt_cross_thrust=cross,
+            tilt_cross_thrust=cross_rows(k, v),
             tilt_along_thrust=k * np.sum(k * v, axis=1, keepdims=True),
             positions_m=np.array([r.position_m for r in rotors], dtype=float).reshape(-1, 3),
             spins=np.array([r.spin for r in rotors], dtype=float),

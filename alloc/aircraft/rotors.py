@@ -20,6 +20,7 @@ from .._validate import as_vector
 from ..errors import ShapeError
 from ..geometry.ams import AttainableMomentSet
 from .channels import CHANNELS, check_channels, hover_point, to_channels
+from .frames import cross_rows
 from .plant import Plant
 
 __all__ = [
@@ -58,14 +59,6 @@ def thrust_directions(plant: Plant, tilts: object = None) -> np.ndarray:
     c, s = np.cos(t)[:, None], np.sin(t)[:, None]
     # v cos t + (k × v) sin t + k (k · v)(1 - cos t)
     return rotors.thrust_axis * c + rotors.tilt_cross_thrust * s + rotors.tilt_along_thrust * (1 - c)
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise cross products of (n, 3) arrays (numpy's cross costs more than the arithmetic here)."""
-    return np.stack(
-        [a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1], a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2], a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]],
-        axis=1,
-    )
 
 
 def rotor_forces_moments(plant: Plant, u: object, tilts: object = None) -> tuple[np.ndarray, np.ndarray]:
@@ -124,7 +117,7 @@ def _per_unit_of_directions(plant: Plant, a: np.ndarray) -> tuple[np.ndarray, np
     """:func:`_per_unit_thrust_moment` for given thrust directions ``a`` (n, 3): linear in ``a``."""
     rotors = plant.rotor_arrays
     force = plant.thrust_per_u * a  # per unit u, (n, 3)
-    moment = _cross(rotors.positions_m, force) - (rotors.spins * plant.torque_per_u)[:, None] * a
+    moment = cross_rows(rotors.positions_m, force) - (rotors.spins * plant.torque_per_u)[:, None] * a
     return -force[:, 2], moment
 
 
