@@ -21,8 +21,8 @@ from functools import cached_property
 import numpy as np
 
 from ..errors import DataFileError
-from .frames import cross_rows
 from ..runtime.data import builtin_plants, plant_path
+from .frames import cross_rows
 
 __all__ = [
     "Rotor",
