@@ -5,7 +5,7 @@
 #   MUTATION_RAY_KERNEL=auto MUTATION_TESTS=tests/geometry/test_design_kernels.py \
 #       tools/mutation.sh design 'alloc.controllability.design.*compiled*'      (the compiled design cost)
 #
-# GROUP is one of: geometry, rays, lp, controllability, allocation, design, failures,
+# GROUP is one of: geometry, rays, lp, controllability, allocation, design, design_set, failures,
 # uncertainty, aircraft (see the case table below: which files are mutated and which
 # fast tests judge them).  MUTANT_PATTERNs (fnmatch, as mutmut takes them, e.g.
 # 'alloc.geometry.zonotope.x_zonotope_facets*') restrict the run to those mutants.
@@ -54,7 +54,10 @@ case $group in
     tests="tests/allocation/test_allocation.py tests/allocation/test_allocators.py tests/allocation/test_allocators_reference.py tests/allocation/test_allocation_mutants.py" ;;
   design)
     mutate="alloc/controllability/design.py"
-    tests="tests/controllability/test_design.py" ;;
+    tests="tests/controllability/test_design.py tests/controllability/test_design_mutants.py tests/geometry/test_design_kernels.py tests/controllability/test_design_paper_comparison.py" ;;
+  design_set)
+    mutate="alloc/controllability/design_set.py"
+    tests="tests/controllability/test_design_paper_comparison.py tests/controllability/test_design_mutants.py tests/controllability/test_design_set_values.py" ;;
   failures)
     mutate="alloc/controllability/failures.py"
     tests="tests/controllability/test_failures_uncertainty.py tests/controllability/test_failures_uncertainty_mutants.py" ;;
@@ -72,7 +75,7 @@ tests=${MUTATION_TESTS:-$tests}
 
 mkdir -p "$work"
 # a fresh copy of the code and tests (mutmut's own results in $work/mutants are kept, so a re-run resumes)
-for item in alloc tests data pyproject.toml; do
+for item in alloc tests data pyproject.toml README.md docs; do
   rm -rf "${work:?}/$item"
   cp -r "$repo/$item" "$work/$item"
 done
@@ -81,7 +84,10 @@ for t in $tests; do [ -e "$repo/$t" ] && existing_tests="$existing_tests $t"; do
 {
   echo "[mutmut]"
   echo "source_paths = alloc"
-  echo "also_copy = data"
+  echo "also_copy ="
+  echo "    data"
+  echo "    README.md"
+  echo "    docs"
   echo "only_mutate ="
   for f in $mutate; do echo "    $f"; done
   echo "do_not_mutate = alloc/geometry/_numba_ray.py"
