@@ -175,7 +175,7 @@ def mirror_symmetric(plant: Plant, bounds_deg: tuple[float, float] = (-10.0, 50.
         if i in used:
             continue
         mirrored = positions[i] * [1, -1, 1]
-        partner = [j for j in range(plant.n_rotors) if j != i and j not in used and np.allclose(positions[j], mirrored, atol=1e-9)]
+        partner = [j for j in range(plant.n_rotors) if j != i and j not in used and np.allclose(positions[j], mirrored, rtol=0.0, atol=1e-9)]
         col = np.zeros(plant.n_rotors)
         col[i] = signs[i]
         used.add(i)
