@@ -6,7 +6,12 @@ Usage::
     python bench/report.py --json FILE
 
 Without ``--json`` the newest file under ``.benchmarks/`` (pytest-benchmark's
-``--benchmark-autosave`` directory) is read.  One row per benchmark: group,
+``--benchmark-autosave`` directory) is read.  ``--record FILE`` also writes the
+run's record: what the table is made of (each benchmark's group, name, extra
+info and median, quartiles, minimum and rounds; the machine and commit lines),
+a few dozen kB where pytest-benchmark's JSON holds every round.  The README's
+table comes from the record committed as ``bench/readme-run.json``, and
+``tests/test_readme_claims.py`` renders it again and compares.  One row per benchmark: group,
 method, median time per call, median time per direction and the speed-up
 over ``scipy`` per direction, ``scipy``'s median time per direction divided
 by the method's.  Groups without ``scipy`` (the large geometric batches) are
@@ -191,6 +196,44 @@ def render(data: dict[str, object]) -> str:
     return "\n".join(lines)
 
 
+#: The statistics of each benchmark a record keeps.
+RECORD_STATS = ("median", "q1", "q3", "min", "rounds")
+
+
+def record(data: dict[str, object]) -> dict[str, object]:
+    """The part of a pytest-benchmark JSON document that :func:`render` reads, with each benchmark's quartiles.
+
+    Parameters
+    ----------
+    data : dict
+        pytest-benchmark's ``--benchmark-json`` document.
+
+    Returns
+    -------
+    dict
+        ``machine_info`` (CPU brand and count, Python version), ``datetime``,
+        ``commit_info`` (id, dirty) and ``benchmarks`` (group, name, extra_info
+        and the :data:`RECORD_STATS`); ``render(record(data)) == render(data)``.
+    """
+    machine = data.get("machine_info") or {}
+    cpu = machine.get("cpu") or {}
+    commit = data.get("commit_info") or {}
+    benchmarks = []
+    for bench in data.get("benchmarks", []):
+        stats = bench.get("stats")
+        if not isinstance(stats, dict) or "median" not in stats:
+            continue
+        benchmarks.append({"group": bench.get("group"), "name": bench.get("name"), "extra_info": bench.get("extra_info") or {},
+                           "stats": {key: stats[key] for key in RECORD_STATS if key in stats}})
+    return {
+        "machine_info": {"cpu": {key: cpu[key] for key in ("brand_raw", "count") if key in cpu},
+                         **({"python_version": machine["python_version"]} if "python_version" in machine else {})},
+        "datetime": data.get("datetime"),
+        "commit_info": {key: commit[key] for key in ("id", "dirty") if key in commit},
+        "benchmarks": benchmarks,
+    }
+
+
 def newest_autosave(root: Path) -> Path | None:
     """The most recently modified JSON under ``root/.benchmarks``, if any."""
     files = sorted((root / ".benchmarks").glob("**/*.json"), key=lambda p: p.stat().st_mtime)
@@ -201,6 +244,7 @@ def main(argv: list[str] | None = None) -> int:
     """Command line: print the Markdown table of ``--json FILE`` (default: newest autosaved run)."""
     parser = argparse.ArgumentParser(description="Markdown table of a pytest-benchmark JSON of bench/.")
     parser.add_argument("--json", type=Path, default=None, help="pytest --benchmark-json output")
+    parser.add_argument("--record", type=Path, default=None, help="also write the run's record (what the table is made of) to this file")
     args = parser.parse_args(argv)
     path = args.json or newest_autosave(Path(__file__).resolve().parent.parent)
     if path is None:
@@ -211,6 +255,11 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"cannot read {path}: {exc}")
     if not data.get("benchmarks"):
         parser.error(f"{path} has no benchmarks (was the run made with --benchmark-disable?)")
+    if args.record is not None:
+        try:
+            args.record.write_text(json.dumps(record(data), indent=1, ensure_ascii=False) + "\n", encoding="utf-8")
+        except OSError as exc:
+            parser.error(f"cannot write {args.record}: {exc}")
     print(render(data))
     return 0
 
