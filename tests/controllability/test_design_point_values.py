@@ -1,0 +1,157 @@
+"""A design's figures (``DesignProblem.point``) and their report, each against an independent route.
+
+The margin factors come from one linear program per RMS direction (``lp:highs``,
+which shares no code with the facet formulas); the exact containment scales
+from the same LP along every disturbance point and every disturbance point plus
+maneuver corner (a convex set holds ``s·x`` for all x of a polytope exactly when
+it holds it at every vertex); the one-rotor-off J from a new set per failure
+case instead of the nominal facets' update.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+from scipy.spatial import ConvexHull
+
+from alloc import AttainableMomentSet, boundary_scale
+from alloc.aircraft import load_plant
+from alloc.aircraft.channels import hover_point
+from alloc.aircraft.rotors import effectiveness_matrix
+from alloc.controllability.design import (
+    HOVER_LOST_REASON,
+    INFEASIBLE_COST,
+    DesignPoint,
+    DesignProblem,
+    objective_definition,
+    single_variable,
+    sweep,
+)
+from alloc.controllability.failures import failed_limits, failure_combinations
+from alloc.controllability.requirements import Requirements
+
+EVTOL = load_plant("evtol8")
+SMALL = Requirements(n_beta=(6, 6, 12))
+TINY = Requirements(n_beta=(4, 4, 8))
+SIGNS = np.sign(EVTOL.tilts_rad)
+
+#: Every key of DesignPoint.to_dict for a design with hover.
+POINT_KEYS = {"angles_deg", "cost", "cost_mean", "cost_hull", "n_vertices", "n_hull_vertices", "objective_value", "feasible",
+              "condition_number", "condition_number_scaled", "condition_number_force_moment", "failure_percent", "min_margin",
+              "mean_margin", "oei_worst_cost", "oei_mean_cost", "disturbance_scale", "required_scale", "controllable", "unique"}
+
+
+def _lp_set(problem: DesignProblem, tilts: np.ndarray) -> AttainableMomentSet:
+    B = effectiveness_matrix(EVTOL, tilts, problem.channels)
+    return AttainableMomentSet(B, EVTOL.u_min, EVTOL.u_max, origin=hover_point(problem.channels))
+
+
+def test_figures_of_a_design_against_lps_and_new_failure_sets():
+    problem = DesignProblem(EVTOL, TINY, failure_objective="mean")
+    tilts = np.radians([12.0, -3.0, 7.0, -9.0, -12.0, 3.0, -7.0, 9.0])
+    pt = problem.point(tilts)
+    ams = _lp_set(problem, tilts)
+    a = boundary_scale(ams, problem.directions, method="lp:highs")
+    inverse = problem.a_required / a
+    ds = problem.design_set
+    assert pt.angles_deg == pytest.approx([12.0, -3.0, 7.0, -9.0, -12.0, 3.0, -7.0, 9.0], rel=1e-15)
+    assert pt.cost == pytest.approx(np.sum(inverse), rel=1e-9)
+    assert pt.cost_mean == pytest.approx(np.mean(inverse), rel=1e-9)
+    assert pt.cost_hull == pytest.approx(np.sum(inverse[ds.hull_index]), rel=1e-9)
+    assert pt.unique["cost"] == pytest.approx(np.sum(inverse[ds.unique_index]), rel=1e-9)
+    m = (a - problem.a_required) / a
+    assert pt.min_margin == pytest.approx(np.min(m), rel=1e-9) and pt.mean_margin == pytest.approx(np.mean(m), rel=1e-9)
+    assert pt.unique["min_margin"] == pytest.approx(np.min(m[ds.unique_index]), rel=1e-9)
+    assert pt.unique["mean_margin"] == pytest.approx(np.mean(m[ds.unique_index]), rel=1e-9)
+    assert pt.failure_percent == 0.0 and pt.unique["failure_percent"] == 0.0
+    assert (pt.n_vertices, pt.n_hull_vertices, pt.unique["n_vertices"]) == (128, ds.hull_index.size, ds.unique_index.size)
+    assert type(pt.n_vertices) is int and type(pt.n_hull_vertices) is int and type(pt.unique["n_vertices"]) is int
+    # one-rotor-off J: a new set per case (the point takes the nominal facets' update)
+    cases = [problem.nominal_cost(tilts, failed_limits(EVTOL, f)) for f in failure_combinations(EVTOL, 1)]
+    assert pt.oei_worst_cost == pytest.approx(max(cases), rel=1e-12)
+    assert pt.oei_mean_cost == pytest.approx(np.mean(cases), rel=1e-12)
+    assert pt.objective_value == pytest.approx(pt.cost + np.mean(cases), rel=1e-12)
+    # exact scales: the LP ray along each disturbance vertex, and along each vertex plus each maneuver corner
+    points = ds.disturbance_points[np.linalg.norm(ds.disturbance_points, axis=1) > 0]  # hover itself holds at every scale
+    d_scale = np.min(boundary_scale(ams, points, method="lp:highs"))
+    corners = np.array(list(itertools.product(*[(-h, h) for h in ds.maneuver])))
+    summed = (points[:, None, :] + corners[None]).reshape(-1, 3)
+    summed = summed[ConvexHull(summed).vertices]  # the vertices of D ⊕ M (qhull, not the AMS's facets)
+    r_scale = np.min(boundary_scale(ams, summed, method="lp:highs"))
+    assert pt.disturbance_scale == pytest.approx(d_scale, rel=1e-8)
+    assert pt.required_scale == pytest.approx(r_scale, rel=1e-8)
+    assert 0 < pt.required_scale < pt.disturbance_scale
+    # both condition numbers, the constrained one first
+    scaled = np.linalg.cond(effectiveness_matrix(EVTOL, tilts, problem.channels) / ds.scales[:, None])
+    assert pt.condition_number == pt.condition_number_scaled == pytest.approx(scaled, rel=1e-12)
+    assert pt.feasible is True
+
+
+def test_a_design_without_hover_has_no_finite_figure():
+    """70° tilts: the vertical thrust cannot carry the weight (the AMS is full-dimensional, hover outside it)."""
+    problem = DesignProblem(EVTOL, SMALL)
+    tilts = np.radians(70.0) * SIGNS
+    assert problem.condition_number(tilts) < 100  # not flat
+    pt = problem.point(tilts)
+    for value in (pt.cost, pt.cost_mean, pt.cost_hull, pt.unique["cost"], pt.oei_worst_cost, pt.oei_mean_cost, pt.objective_value):
+        assert value == INFEASIBLE_COST
+    assert (pt.disturbance_scale, pt.required_scale) == (0.0, 0.0) == problem.scales(tilts)
+    assert pt.failure_percent == 100.0 and pt.min_margin == -math.inf and pt.n_vertices == 432 and not pt.feasible
+    data = pt.to_dict()
+    assert set(data) == POINT_KEYS | {"cost_reason", "oei_reason"}
+    assert data["cost"] is data["cost_mean"] is data["cost_hull"] is data["objective_value"] is None
+    assert data["oei_worst_cost"] is data["oei_mean_cost"] is None
+    assert data["cost_reason"] == HOVER_LOST_REASON
+    assert data["oei_reason"] == "a one-rotor-inoperative case loses hover: no finite margin factor"
+    assert data["unique"] == {"n_vertices": problem.design_set.unique_index.size, "cost": None, "mean_margin": -math.inf,
+                              "min_margin": -math.inf, "failure_percent": 100.0}
+    assert data["controllable"] is False
+    # the flat set at 90°: the same zeros
+    assert problem.scales(np.radians(90.0) * SIGNS) == (0.0, 0.0)
+    assert np.all(problem.attainable(tilts) == 0.0) and problem.attainable(tilts, np.eye(3)).shape == (3,)
+
+
+def test_report_of_a_design_is_every_figure_under_its_own_name():
+    problem = DesignProblem(EVTOL, SMALL)
+    pt = problem.point(EVTOL.tilts_rad)
+    data = pt.to_dict()
+    assert set(data) == POINT_KEYS
+    for key in POINT_KEYS - {"controllable", "unique"}:
+        assert data[key] == getattr(pt, key), key
+    assert data["unique"] == pt.unique and type(data["unique"]["n_vertices"]) is int
+    assert data["controllable"] is False and pt.required_scale < 1
+    # controllable means required_scale >= 1, exactly
+    for scale, verdict in ((1.0, True), (1.5, True), (np.nextafter(1.0, 0.0), False)):
+        point = DesignPoint([0.0], 1.0, 2.0, 0.0, 0.1, 0.2, required_scale=scale, unique={"n_vertices": 3, "min_margin": -math.inf})
+        data = point.to_dict()
+        assert data["controllable"] is verdict and data["unique"] == {"n_vertices": 3, "min_margin": -math.inf}
+        assert "cost_reason" not in data and "oei_reason" not in data  # oei NaN: not computed, no reason
+    # a figure at the penalty or beyond, or not finite, is null
+    odd = DesignPoint([0.0], 2e12, 2.0, 0.0, 0.1, 0.2, oei_worst_cost=math.inf, cost_mean=math.nan, cost_hull=INFEASIBLE_COST * (1 - 1e-15))
+    data = odd.to_dict()
+    assert data["cost"] is None and data["oei_worst_cost"] is None and data["cost_mean"] is None
+    assert data["cost_hull"] == INFEASIBLE_COST * (1 - 1e-15) and "oei_reason" in data and "cost_reason" in data
+
+
+def test_objective_definition_says_what_is_minimised():
+    cases = [
+        ({}, "J = sum of 1/lambda over every query vertex, under cond(S B) <= 10"),
+        ({"cost_vertices": "hull", "condition_limit": 12.5}, "J = sum of 1/lambda over the RMS hull's vertices, under cond(S B) <= 12.5"),
+        ({"condition_definition": "force_moment"}, "J = sum of 1/lambda over every query vertex, under cond(B_force_moment) <= 10"),
+        ({"failure_objective": "mean", "failure_weight": 0.25},
+         "J = sum of 1/lambda over every query vertex + 0.25 x mean one-rotor-inoperative J, under cond(S B) <= 10"),
+        ({"objective": "required_scale"}, "-required_scale (the exact required scale, maximised), under cond(S B) <= 10"),
+    ]
+    for options, text in cases:
+        assert objective_definition(DesignProblem(EVTOL, SMALL, **options)) == text, options
+
+
+def test_sweep_defaults_to_a_tenth_of_a_degree():
+    problem = DesignProblem(EVTOL, SMALL)
+    angles, _, _ = sweep(problem, single_variable(EVTOL))
+    assert angles.size == 601 and angles[1] - angles[0] == pytest.approx(0.1, rel=1e-12)
+    assert_allclose(angles[[0, 150, -1]], [-10.0, 5.0, 50.0], rtol=0, atol=1e-12)
