@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import types
+from typing import Self
 
 import numpy as np
 import pytest
@@ -58,7 +59,7 @@ class _Stages:
         self.opened.append([description, total, unit, 0, self._calls[0]])
         return self
 
-    def __enter__(self) -> _Stages:
+    def __enter__(self) -> Self:
         return self
 
     def __exit__(self, *exc: object) -> None:
