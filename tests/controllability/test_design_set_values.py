@@ -135,6 +135,21 @@ def test_unique_rows_keeps_rows_whose_rounded_keys_differ_at_large_coordinates()
     assert_array_equal(unique_rows(pts, np.ones(2)), expected)
 
 
+def test_float32_rows_are_divided_in_double_precision():
+    """1.9990001 and 1.9990002 (adjacent float32 values) over the float32 scale 1.9988: one float32 quotient, two doubles.
+
+    The keys are ``points / scales`` in float64 (the quotients differ by 6e-8, far above the rounding), so both rows
+    are kept, and the hull is taken of the double quotients (the row one float32 step further out is the vertex).
+    """
+    p, q, s = np.float32(1.9990001), np.float32(1.9990002), np.float32(1.9988)
+    assert np.nextafter(p, np.float32(3.0)) == q and p / s == q / s  # the same quotient in float32
+    scales = np.array([s, 1.0], dtype=np.float32)
+    assert_array_equal(unique_rows(np.array([[p, 0.0], [q, 0.0]], dtype=np.float32), scales), [0, 1])
+    square = np.array([[0.0, 0.0], [0.0, 1.0], [p, 0.0], [p, 1.0], [q, 1.0]], dtype=np.float32)
+    # (p, 1) lies on the edge from (0, 1) to (q, 1): not a vertex
+    assert_array_equal(hull_vertex_rows(square, scales), [0, 1, 2, 4])
+
+
 # ---------------------------------------------------------------------------------------------
 # hull_vertex_rows
 
@@ -288,6 +303,22 @@ def test_default_requirements_of_each_source(monkeypatch):
     ds = design_rms(EVTOL)
     assert seen[-1] == Requirements()
     assert ds.channels == ("n_z", "p_dot", "r_dot") and ds.rms.channels == ("n_z", "p_dot", "q_dot", "r_dot")
+
+
+@pytest.mark.xfail(strict=True, raises=InputError,
+                   reason="design_rms gives a 2- or 4-channel three_channel RMS the 3-D grid (48, 72) and Requirements refuses it; "
+                          "the optimize command takes DEFAULT_N_BETA there")
+@pytest.mark.parametrize("channels", [("n_z", "r_dot"), ("n_z", "p_dot", "q_dot", "r_dot")])
+def test_three_channel_default_grid_in_other_dimensions(monkeypatch, channels):
+    seen = []
+
+    def spy(plant, req):
+        seen.append(req)
+        return real_analyse(plant, req.with_(n_beta=(3,) * (len(req.channels) - 2) + (4,), **SMALL))
+
+    monkeypatch.setattr(design_set, "analyse", spy)
+    ds = design_rms(EVTOL, channels=channels, source="three_channel")
+    assert seen == [Requirements(channels=channels)] and ds.channels == channels
 
 
 @pytest.mark.parametrize(
