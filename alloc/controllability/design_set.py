@@ -189,7 +189,8 @@ def design_rms(
     requirements : Requirements, optional
         The RMS requirements.  Default: the paper's (4 channels, 12 x 12 x 24 =
         3,456 directions) for ``"projection"``; the paper's in the design's
-        channels on the 48 x 72 grid for ``"three_channel"``.
+        channels for ``"three_channel"``, on the 48 x 72 grid for three channels
+        (the default grid of :class:`Requirements` for another number).
     channels : sequence of str, optional
         The design's channels, a subset of the requirements' for a projection;
         default n_z, ṗ, ṙ when the requirements have them, else the requirements'.
@@ -211,7 +212,9 @@ def design_rms(
     chosen = None if channels is None else check_channels(channels)
     if source == "three_channel":
         if requirements is None:
-            requirements = Requirements(channels=chosen or DEFAULT_DESIGN_CHANNELS, n_beta=DESIGN_N_BETA)
+            design_channels = chosen or DEFAULT_DESIGN_CHANNELS
+            # the 48 x 72 grid is a 3-channel one; other dimensions take the requirements' default grid
+            requirements = Requirements(channels=design_channels, n_beta=DESIGN_N_BETA if len(design_channels) == 3 else None)
         if chosen is not None and chosen != requirements.channels:
             raise InputError(f"rms_source 'three_channel' builds the RMS in the design's channels; channels {list(chosen)} "
                              f"differ from the requirements' {list(requirements.channels)}")

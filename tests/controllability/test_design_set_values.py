@@ -305,11 +305,9 @@ def test_default_requirements_of_each_source(monkeypatch):
     assert ds.channels == ("n_z", "p_dot", "r_dot") and ds.rms.channels == ("n_z", "p_dot", "q_dot", "r_dot")
 
 
-@pytest.mark.xfail(strict=True, raises=InputError,
-                   reason="design_rms gives a 2- or 4-channel three_channel RMS the 3-D grid (48, 72) and Requirements refuses it; "
-                          "the optimize command takes DEFAULT_N_BETA there")
 @pytest.mark.parametrize("channels", [("n_z", "r_dot"), ("n_z", "p_dot", "q_dot", "r_dot")])
 def test_three_channel_default_grid_in_other_dimensions(monkeypatch, channels):
+    """A 2- or 4-channel RMS of its own takes the requirements' default grid (the 48 x 72 grid is a 3-channel one)."""
     seen = []
 
     def spy(plant, req):
