@@ -416,18 +416,41 @@ class DesignProblem:
         ndarray, shape (k, n_rotors)
             Channel values per unit ``u = ω²``: :func:`~alloc.aircraft.rotors.effectiveness_matrix`
             to rounding, from :func:`~alloc.aircraft.rotors.tilt_effectiveness`.
+
+        Raises
+        ------
+        InputError
+            If ``tilts`` are not n_rotors finite numbers.
         """
-        tilts = np.ascontiguousarray(tilts, dtype=float)
+        tilts = self._tilt_vector(tilts)
         key = tilts.tobytes()
         cache = self._effectiveness_cache
         B = cache.get(key)
         if B is None:
+            self._check_finite(tilts)
             B = self._effectiveness_of(tilts)
             B.flags.writeable = False
             cache[key] = B
             if len(cache) > EFFECTIVENESS_CACHE:
                 cache.popitem(last=False)
         return B
+
+    def _tilt_vector(self, tilts: object) -> np.ndarray:
+        """``tilts`` as a contiguous float vector of one angle per rotor (InputError otherwise)."""
+        try:
+            vector = np.ascontiguousarray(tilts, dtype=float)
+        except (TypeError, ValueError):
+            vector = None
+        if vector is None or vector.shape != (self.plant.n_rotors,):
+            found = f"{tilts!r}" if vector is None else f"an array of shape {vector.shape}"
+            raise InputError(f"tilts must be {self.plant.n_rotors} angles [rad], one per rotor of {self.plant.name}; got {found}")
+        return vector
+
+    def _check_finite(self, tilts: np.ndarray) -> None:
+        bad = np.flatnonzero(~np.isfinite(tilts))
+        if bad.size:
+            i = int(bad[0])
+            raise InputError(f"tilts must be finite angles [rad]; rotor {self.plant.rotors[i].name}'s is {tilts[i]}")
 
     def condition_number(self, tilts: np.ndarray, definition: str | None = None) -> float:
         """A condition number of the design: the constrained one (``condition_definition``) unless ``definition`` names another.
@@ -448,6 +471,8 @@ class DesignProblem:
         """
         definition = self.condition_definition if definition is None else definition
         if definition == "force_moment":
+            tilts = self._tilt_vector(tilts)
+            self._check_finite(tilts)
             return _condition(self._force_moment_of(tilts))
         if definition != "scaled":
             raise InputError(f"definition must be one of {', '.join(CONDITION_DEFINITIONS)}; got {definition!r}")

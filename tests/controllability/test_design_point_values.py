@@ -33,6 +33,7 @@ from alloc.controllability.design import (
 )
 from alloc.controllability.failures import failed_limits, failure_combinations
 from alloc.controllability.requirements import Requirements
+from alloc.errors import InputError
 
 EVTOL = load_plant("evtol8")
 SMALL = Requirements(n_beta=(6, 6, 12))
@@ -155,3 +156,24 @@ def test_sweep_defaults_to_a_tenth_of_a_degree():
     angles, _, _ = sweep(problem, single_variable(EVTOL))
     assert angles.size == 601 and angles[1] - angles[0] == pytest.approx(0.1, rel=1e-12)
     assert_allclose(angles[[0, 150, -1]], [-10.0, 5.0, 50.0], rtol=0, atol=1e-12)
+
+
+def test_every_figure_refuses_tilts_it_cannot_use():
+    """Wrong length, text or a NaN: one InputError naming what was expected and found, before any kernel runs."""
+    problem = DesignProblem(EVTOL, TINY, failure_objective="worst")
+    nan = EVTOL.tilts_rad.copy()
+    nan[2] = np.nan
+    entry_points = [problem.cost, problem.nominal_cost, problem.failure_costs, problem.attainable, problem.margin_factors,
+                    problem.point, problem.scales, problem.feasible, problem.objective_value, problem.effectiveness,
+                    problem.condition_number, lambda t: problem.condition_number(t, "force_moment")]
+    for call in entry_points:
+        with pytest.raises(InputError, match=r"^tilts must be finite angles \[rad\]; rotor P3's is nan$"):
+            call(nan)
+        with pytest.raises(InputError, match=r"^tilts must be 8 angles \[rad\], one per rotor of evtol8; got an array of shape \(3,\)$"):
+            call(EVTOL.tilts_rad[:3])
+        with pytest.raises(InputError, match=r"^tilts must be 8 angles \[rad\], one per rotor of evtol8; got 'abc'$"):
+            call("abc")
+    with pytest.raises(InputError, match=r"rotor P1's is inf$"):
+        problem.cost(np.r_[np.inf, EVTOL.tilts_rad[1:]])
+    # a list of numbers is taken as it is
+    assert problem.cost(list(EVTOL.tilts_rad)) == problem.cost(EVTOL.tilts_rad)
