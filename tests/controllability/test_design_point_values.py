@@ -177,3 +177,18 @@ def test_every_figure_refuses_tilts_it_cannot_use():
         problem.cost(np.r_[np.inf, EVTOL.tilts_rad[1:]])
     # a list of numbers is taken as it is
     assert problem.cost(list(EVTOL.tilts_rad)) == problem.cost(EVTOL.tilts_rad)
+
+
+@pytest.mark.parametrize("degrees", [[-58.8, 15.5, 82.5, 39.0, 86.5, 13.4, 87.0, 60.7], [-39.3, -0.4, -1.9, -61.4, -48.7, -87.1, 69.0, -81.6]])
+def test_hover_outside_the_first_facet_is_outside(degrees):
+    """Two designs whose AMS misses hover most along the first facet of the list: no margin anywhere, as an LP confirms
+    (no box-limited u gives hover)."""
+    from scipy.optimize import linprog
+
+    problem = DesignProblem(EVTOL, TINY)
+    tilts = np.radians(degrees)
+    B = effectiveness_matrix(EVTOL, tilts, problem.channels)
+    lp = linprog(np.zeros(8), A_eq=B, b_eq=hover_point(problem.channels), bounds=list(zip(EVTOL.u_min, EVTOL.u_max)), method="highs")
+    assert lp.status == 2  # infeasible
+    assert np.all(problem.attainable(tilts) == 0.0) and np.all(problem.margin_factors(tilts) == 0.0)
+    assert problem.nominal_cost(tilts) == INFEASIBLE_COST and problem.scales(tilts) == (0.0, 0.0)
