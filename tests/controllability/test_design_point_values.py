@@ -192,3 +192,37 @@ def test_hover_outside_the_first_facet_is_outside(degrees):
     assert lp.status == 2  # infeasible
     assert np.all(problem.attainable(tilts) == 0.0) and np.all(problem.margin_factors(tilts) == 0.0)
     assert problem.nominal_cost(tilts) == INFEASIBLE_COST and problem.scales(tilts) == (0.0, 0.0)
+
+
+def test_feasible_holds_the_condition_limit_and_extra_constraints_with_their_slack():
+    tilts = EVTOL.tilts_rad
+    c = DesignProblem(EVTOL, TINY).condition_number(tilts)
+    at_limit = DesignProblem(EVTOL, TINY, condition_limit=c, extra_constraints=(lambda t: 0.0,))
+    assert at_limit.feasible(tilts, slack=0.0)  # equality is feasible
+    below = DesignProblem(EVTOL, TINY, condition_limit=c / 1.25)
+    assert below.feasible(tilts, slack=0.25) and not below.feasible(tilts, slack=0.24)
+    touching = DesignProblem(EVTOL, TINY, extra_constraints=(lambda t: 1e-3,))
+    assert touching.feasible(tilts, slack=1e-3) and not touching.feasible(tilts, slack=0.999e-3)
+    assert not touching.feasible(tilts)  # the default slack is 1e-9
+
+
+def test_the_compiled_cost_serves_two_channels(monkeypatch):
+    """A 2-channel design (n_z, ṙ) takes the compiled cost too: the λ kernel is never called, and J is the LP route's."""
+    from alloc.controllability import design as design_module
+    from alloc.geometry import kernels, zonotope
+
+    if kernels.kernel_backend() != "numba":
+        pytest.skip("numba is not installed")
+    problem = DesignProblem(EVTOL, TINY, channels=("n_z", "r_dot"))
+    tilts = EVTOL.tilts_rad + 0.02
+    B = effectiveness_matrix(EVTOL, tilts, problem.channels)
+    a = boundary_scale(AttainableMomentSet(B, EVTOL.u_min, EVTOL.u_max, origin=hover_point(problem.channels)), problem.directions,
+                       method="lp:highs")
+    expected = float(np.sum(problem.a_required / a))
+
+    def refuse(*args: object, **kwargs: object) -> None:
+        raise AssertionError("the λ route was taken")
+
+    monkeypatch.setattr(zonotope, "ray_scale_hrep", refuse)
+    monkeypatch.setattr(design_module.zt, "ray_scale_hrep", refuse)
+    assert problem.nominal_cost(tilts) == pytest.approx(expected, rel=1e-9)
