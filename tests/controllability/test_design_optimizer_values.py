@@ -241,3 +241,12 @@ def test_sweep_evaluates_each_angle_of_an_even_grid():
     assert_array_equal(values, [-scale.scales(PHI.tilts([np.radians(a)]))[1] for a in (-10.0, 20.0, 50.0)])
     with pytest.raises(InputError, match=r"^a sweep needs a single-variable parameterisation; this one has 8$"):
         sweep(problem, multi_variable(EVTOL))
+
+
+def test_default_seed_is_zero_and_a_search_needs_no_start():
+    problem = DesignProblem(EVTOL, SMALL)
+    assert_array_equal(optimize_single(problem), optimize_single(problem, seed=0))
+    unseeded = optimize_multi(problem, maxiter=2)
+    assert_array_equal(unseeded, optimize_multi(problem, seed=0, maxiter=2))
+    assert unseeded.shape == (8,) and problem.feasible(unseeded)
+    assert np.all(np.abs(unseeded) <= np.radians(50.0) + 1e-15)
