@@ -182,6 +182,8 @@ def test_a_feasible_start_is_kept_over_a_worse_or_infeasible_result(monkeypatch)
     # the result is clipped to the bounds (polish may step a hair outside)
     _stand_in(monkeypatch, [rad(50.0) + 1e-9])
     assert_array_equal(_optimize(problem, PHI, seed=0, x0=None, maxiter=1, popsize=1), [rad(50.0)])
+    _stand_in(monkeypatch, [rad(-10.0) - 1e-9])
+    assert_array_equal(_optimize(problem, PHI, seed=0, x0=None, maxiter=1, popsize=1), [rad(-10.0)])
     # a feasible start with a lower objective beats the result
     _stand_in(monkeypatch, [rad(0.0)])
     assert_array_equal(_optimize(problem, PHI, seed=0, x0=np.array([rad(10.0)]), maxiter=1, popsize=1), [rad(10.0)])
