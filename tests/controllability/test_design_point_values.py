@@ -226,3 +226,11 @@ def test_the_compiled_cost_serves_two_channels(monkeypatch):
     monkeypatch.setattr(zonotope, "ray_scale_hrep", refuse)
     monkeypatch.setattr(design_module.zt, "ray_scale_hrep", refuse)
     assert problem.nominal_cost(tilts) == pytest.approx(expected, rel=1e-9)
+
+
+def test_condition_number_names_its_definitions():
+    problem = DesignProblem(EVTOL, TINY)
+    with pytest.raises(InputError, match=r"^definition must be one of scaled, force_moment; got 'svd'$"):
+        problem.condition_number(EVTOL.tilts_rad, "svd")
+    both = problem.condition_numbers(EVTOL.tilts_rad)
+    assert set(both) == {"scaled", "force_moment"} and both["scaled"] == problem.condition_number(EVTOL.tilts_rad)

@@ -339,3 +339,15 @@ def test_mirror_pairs_match_within_a_nanometre_and_unpaired_rotors_keep_their_ow
     assert near.names == ("P1/P5", "P2/P6", "P3/P7", "P4/P8") and near.n_vars == 4
     assert_array_equal(near.lower_rad, np.radians(np.full(4, -10.0)))
     assert_array_equal(near.upper_rad, np.radians(np.full(4, 50.0)))
+
+
+def test_mirror_pairs_in_any_rotor_order():
+    """Rotors listed pair by pair (P1, P5, P2, P6, ...): each partner already used is skipped, the later pairs still found."""
+    order = [0, 4, 1, 5, 2, 6, 3, 7]
+    plant = dataclasses.replace(EVTOL, rotors=tuple(EVTOL.rotors[i] for i in order))
+    param = mirror_symmetric(plant)
+    assert param.names == ("P1/P5", "P2/P6", "P3/P7", "P4/P8")
+    expected = np.zeros((8, 4))
+    for pair in range(4):
+        expected[2 * pair, pair], expected[2 * pair + 1, pair] = np.sign(plant.tilts_rad[2 * pair]), np.sign(plant.tilts_rad[2 * pair + 1])
+    assert_array_equal(param.pattern, expected)
