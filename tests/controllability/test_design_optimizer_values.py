@@ -252,3 +252,12 @@ def test_default_seed_is_zero_and_a_search_needs_no_start():
     assert_array_equal(unseeded, optimize_multi(problem, seed=0, maxiter=2))
     assert unseeded.shape == (8,) and problem.feasible(unseeded)
     assert np.all(np.abs(unseeded) <= np.radians(50.0) + 1e-15)
+
+
+def test_single_variable_search_keeps_the_parameterisation_it_is_given():
+    """φ in [0°, 8°]: J falls up to φ ≈ 10.2°, so the optimum is the upper bound."""
+    problem = DesignProblem(EVTOL, SMALL)
+    narrow = single_variable(EVTOL, bounds_deg=(0.0, 8.0))
+    tilts = optimize_single(problem, seed=0, param=narrow)
+    assert np.degrees(tilts[0]) == pytest.approx(8.0, abs=1e-6)
+    assert_allclose(tilts, narrow.tilts([tilts[0]]), rtol=0, atol=0)

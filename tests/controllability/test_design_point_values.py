@@ -234,3 +234,15 @@ def test_condition_number_names_its_definitions():
         problem.condition_number(EVTOL.tilts_rad, "svd")
     both = problem.condition_numbers(EVTOL.tilts_rad)
     assert set(both) == {"scaled", "force_moment"} and both["scaled"] == problem.condition_number(EVTOL.tilts_rad)
+
+
+def test_attainable_with_failed_limits_against_an_lp():
+    """limits = one rotor off (its ω² fixed at 0): the AMS of the remaining box, along each RMS direction, as an LP gives it."""
+    problem = DesignProblem(EVTOL, TINY)
+    lo, hi = failed_limits(EVTOL, failure_combinations(EVTOL, 1)[3])
+    tilts = EVTOL.tilts_rad
+    B = effectiveness_matrix(EVTOL, tilts, problem.channels)
+    expected = boundary_scale(AttainableMomentSet(B, lo, hi, origin=hover_point(problem.channels)), problem.directions, method="lp:highs")
+    got = problem.attainable(tilts, limits=(lo, hi))
+    assert_allclose(got, expected, rtol=1e-9)
+    assert np.all(got < problem.attainable(tilts) + 1e-12) and np.any(got < 0.9 * problem.attainable(tilts))

@@ -83,8 +83,8 @@ def _counted(problem: DesignProblem) -> list[int]:
 
 
 def _ticking_clock(monkeypatch: pytest.MonkeyPatch) -> None:
-    """Make the study's clock return 0, 1, 2, ... (one second per reading)."""
-    ticks = iter(range(1000))
+    """Make the study's clock return 100, 101, 102, ... (one second per reading)."""
+    ticks = iter(range(100, 1000))
     monkeypatch.setattr(design_module, "time", types.SimpleNamespace(perf_counter=lambda: float(next(ticks))))
 
 
@@ -184,14 +184,24 @@ def test_a_stage_held_back_by_an_extra_constraint_says_which():
 
 
 def test_infeasibility_names_each_violated_constraint_at_its_threshold():
-    problem = DesignProblem(EVTOL, SMALL, condition_limit=4.0, extra_constraints=(lambda t: 1e-9, lambda t: 2e-9, lambda t: -1.0))
     tilts = EVTOL.tilts_rad
+    # each constraint reads the tilts it is given: 1e-9 (at the threshold), 2e-9 (over it), -1 (met)
+    problem = DesignProblem(EVTOL, SMALL, condition_limit=4.0,
+                            extra_constraints=(lambda t: 1e-9 + abs(t[0] - tilts[0]), lambda t: 2e-9 * t[0] / tilts[0], lambda t: -1.0))
     c = problem.condition_number(tilts)
     assert 4.0 < c < 5.0
     assert _infeasibility(problem, tilts) == f"no feasible design: cond(S B) = {c:.4g} > limit 4 at the best design found; extra constraint 1 = 2e-09 > 0"
     # a condition number within the relative slack 1e-9 of the limit is not a violation
     at_limit = DesignProblem(EVTOL, SMALL, condition_limit=c / (1 + 0.5e-9))
     assert _infeasibility(at_limit, tilts) == "no feasible design: hover is not attainable at the best design found"
+    # a condition number exactly at limit x (1 + 1e-9) is not a violation either
+    limit = c / (1 + 1e-9)
+    for _ in range(8):  # a few ulps from the quotient
+        if limit * (1 + 1e-9) == c:
+            break
+        limit = np.nextafter(limit, np.inf if limit * (1 + 1e-9) < c else 0.0)
+    assert limit * (1 + 1e-9) == c
+    assert _infeasibility(DesignProblem(EVTOL, SMALL, condition_limit=limit), tilts).endswith("hover is not attainable at the best design found")
     over = DesignProblem(EVTOL, SMALL, condition_limit=c / (1 + 2e-9))
     assert _infeasibility(over, tilts).startswith(f"no feasible design: cond(S B) = {c:.4g} > limit ")
     force = DesignProblem(EVTOL, SMALL, condition_definition="force_moment", condition_limit=1.5)
@@ -351,3 +361,69 @@ def test_mirror_pairs_in_any_rotor_order():
     for pair in range(4):
         expected[2 * pair, pair], expected[2 * pair + 1, pair] = np.sign(plant.tilts_rad[2 * pair]), np.sign(plant.tilts_rad[2 * pair + 1])
     assert_array_equal(param.pattern, expected)
+
+
+def test_study_hands_its_seed_map_and_starts_to_every_search(monkeypatch):
+    """The searches replaced by recorders: each gets the study's seed and map; the mirror stage starts from the initial and
+    single designs, the multi stage from the mirror and single designs; defaults are mode "both" and seed 0."""
+    single_result, mirror_result, multi_result = (np.radians(a) * np.sign(EVTOL.tilts_rad) for a in (9.0, 11.0, 13.0))
+    calls: list[dict[str, object]] = []
+
+    def fake_single(problem, *, seed, map, progress):
+        calls.append({"stage": "single", "seed": seed, "map": map})
+        return single_result
+
+    def fake_multi(problem, *, seed, start_tilts, map, progress, param=None):
+        calls.append({"stage": "multi" if param is None else "mirror", "seed": seed, "map": map, "starts": start_tilts,
+                      "names": None if param is None else param.names})
+        return multi_result if param is None else mirror_result
+
+    monkeypatch.setattr(design_module, "optimize_single", fake_single)
+    monkeypatch.setattr(design_module, "optimize_multi", fake_multi)
+    monkeypatch.setattr(design_module, "sweep", lambda problem, param, step, progress: (np.zeros(1), np.zeros(1), np.zeros(1)))
+    problem = DesignProblem(EVTOL, SMALL)
+    pool = map  # any map-like callable; the recorders only check it is handed on
+    study = design_study(problem, seed=7, map=pool)
+    assert [c["stage"] for c in calls] == ["single", "mirror", "multi"]
+    assert all(c["seed"] == 7 and c["map"] is pool for c in calls)
+    assert calls[1]["names"] == ("P1/P5", "P2/P6", "P3/P7", "P4/P8")
+    assert_array_equal(np.array(calls[1]["starts"]), np.array([EVTOL.tilts_rad, single_result]))
+    assert_array_equal(np.array(calls[2]["starts"]), np.array([mirror_result, single_result]))
+    assert_array_equal(study.designs["multi"], multi_result) and study.mode == "both"
+    calls.clear()
+    default = design_study(problem)
+    assert [c["stage"] for c in calls] == ["single", "mirror", "multi"] and all(c["seed"] == 0 and c["map"] is None for c in calls)
+    assert default.seed == 0 and default.mode == "both"
+
+
+def test_a_feasible_optimum_without_hover_is_held_back(monkeypatch):
+    """A search that returns a design meeting the condition limit but losing hover (70°): no optimum, and the reason."""
+    lost = np.radians(70.0) * np.sign(EVTOL.tilts_rad)
+    monkeypatch.setattr(design_module, "optimize_single", lambda problem, *, seed, map, progress: lost)
+    problem = DesignProblem(EVTOL, SMALL, condition_limit=100.0)
+    assert problem.feasible(lost) and np.all(problem.attainable(lost) == 0.0)
+    study = design_study(problem, mode="single")
+    assert study.infeasible == {"single": "no feasible design: hover is not attainable at the best design found"}
+    assert "single" not in study.designs
+
+
+def test_single_and_multi_variable_parameterisations_of_a_plant_with_an_untilted_rotor():
+    plant = _moved(EVTOL, 2, 0.0, tilt=0.0)  # P3 untilted: its sign counts as +1
+    signs = np.sign(EVTOL.tilts_rad)
+    signs[2] = 1.0
+    phi = single_variable(plant, bounds_deg=(-2.0, 30.0))
+    assert phi.names == ("phi",) and phi.n_vars == 1
+    assert_array_equal(phi.pattern, signs[:, None])
+    assert_array_equal(phi.lower_rad, [np.radians(-2.0)]) and assert_array_equal(phi.upper_rad, [np.radians(30.0)])
+    multi = design_module.multi_variable(plant)
+    assert multi.names == tuple(f"phi{i}" for i in range(1, 9))
+    assert_array_equal(multi.pattern, np.diag(signs))
+    assert_array_equal(multi.lower_rad, np.radians(np.full(8, -10.0)))
+    assert_array_equal(multi.upper_rad, np.radians(np.full(8, 50.0)))
+
+
+def test_sections_default_to_360_directions_per_pair():
+    problem = DesignProblem(EVTOL, SMALL)
+    sections = design_sections(problem, {"initial": EVTOL.tilts_rad})
+    assert len(sections) == 3 and all(s["directions"].shape == (360, 2) and s["a_required"].shape == (360,) for s in sections)
+    assert np.all(sections[0]["a_attainable"]["initial"] > 0)
