@@ -246,3 +246,16 @@ def test_attainable_with_failed_limits_against_an_lp():
     got = problem.attainable(tilts, limits=(lo, hi))
     assert_allclose(got, expected, rtol=1e-9)
     assert np.all(got < problem.attainable(tilts) + 1e-12) and np.any(got < 0.9 * problem.attainable(tilts))
+
+
+def test_one_rotor_off_costs_of_a_problem_without_a_failure_objective():
+    """The point's OEI figures are the eight one-rotor-off J even when the objective has no failure term."""
+    problem = DesignProblem(EVTOL, TINY)
+    assert problem.failure_cases == []
+    tilts = EVTOL.tilts_rad + 0.01
+    cases = failure_combinations(EVTOL, 1)
+    assert len(cases) == 8
+    expected = [problem.nominal_cost(tilts, failed_limits(EVTOL, f)) for f in cases]
+    assert_allclose(problem.failure_costs(tilts), expected, rtol=1e-12)
+    pt = problem.point(tilts)
+    assert pt.oei_worst_cost == pytest.approx(max(expected), rel=1e-12) and pt.oei_mean_cost == pytest.approx(np.mean(expected), rel=1e-12)
