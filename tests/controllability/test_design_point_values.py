@@ -207,7 +207,8 @@ def test_feasible_holds_the_condition_limit_and_extra_constraints_with_their_sla
 
 
 def test_the_compiled_cost_serves_two_channels(monkeypatch):
-    """A 2-channel design (n_z, ṙ) takes the compiled cost too: the λ kernel is never called, and J is the LP route's."""
+    """A 2-channel design (n_z, ṙ) takes the compiled cost too: neither the numpy facets nor the λ kernel is called, and J is
+    the LP route's."""
     from alloc.controllability import design as design_module
     from alloc.geometry import kernels, zonotope
 
@@ -224,7 +225,7 @@ def test_the_compiled_cost_serves_two_channels(monkeypatch):
         raise AssertionError("the λ route was taken")
 
     monkeypatch.setattr(zonotope, "ray_scale_hrep", refuse)
-    monkeypatch.setattr(design_module.zt, "ray_scale_hrep", refuse)
+    monkeypatch.setattr(design_module, "facets_for_rays", refuse)  # the numpy route's facets
     assert problem.nominal_cost(tilts) == pytest.approx(expected, rel=1e-9)
 
 
