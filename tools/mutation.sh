@@ -54,7 +54,7 @@ case $group in
     tests="tests/allocation/test_allocation.py tests/allocation/test_allocators.py tests/allocation/test_allocators_reference.py tests/allocation/test_allocation_mutants.py" ;;
   design)
     mutate="alloc/controllability/design.py"
-    tests="tests/controllability/test_design.py tests/controllability/test_design_mutants.py tests/geometry/test_design_kernels.py tests/controllability/test_design_paper_comparison.py" ;;
+    tests="tests/controllability/test_design.py tests/controllability/test_design_mutants.py tests/geometry/test_design_kernels.py tests/controllability/test_design_paper_comparison.py tests/controllability/test_design_study_values.py tests/controllability/test_design_optimizer_values.py tests/controllability/test_design_point_values.py" ;;
   design_set)
     mutate="alloc/controllability/design_set.py"
     tests="tests/controllability/test_design_paper_comparison.py tests/controllability/test_design_mutants.py tests/controllability/test_design_set_values.py" ;;
