@@ -258,6 +258,25 @@ def seed_int(text: str) -> int:
     return value
 
 
+def finite_float(text: str) -> float:
+    """``argparse`` type: a finite number (``nan`` and ``inf`` parse as floats but are no angle or limit)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number; got {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a finite number; got {text!r}")
+    return value
+
+
+def above_one(text: str) -> float:
+    """``argparse`` type of a condition-number limit: a finite number > 1."""
+    value = finite_float(text)
+    if not value > 1:
+        raise argparse.ArgumentTypeError(f"expected a number > 1; got {text!r}")
+    return value
+
+
 def load_set_arg(source: str | Path):
     """The set named by ``--set``: a built-in set name (``alloc sets``) or a JSON set file; with its path.
 

@@ -10,6 +10,7 @@ import numpy as np
 from ._common import (
     ROTOR_INPUT_UNIT,
     dumps,
+    finite_float,
     output_file,
     plant_arg,
     table_text,
@@ -23,7 +24,7 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Add ``alloc ams`` and its options to the command's sub-parsers."""
     am = sub.add_parser("ams", help="attainable moment set of a plant's rotors at hover", description="B, facets and the extent of the hover AMS along each channel.")
     plant_arg(am)
-    am.add_argument("--tilt-deg", type=float, metavar="PHI", help="tilt magnitude applied with the file's sign pattern (default: the file's tilts)")
+    am.add_argument("--tilt-deg", type=finite_float, metavar="PHI", help="tilt magnitude applied with the file's sign pattern (default: the file's tilts)")
     am.add_argument("--channels", nargs="+", default=["n_z", "p_dot", "q_dot", "r_dot"], metavar="C", help="channels (default all four)")
     am.add_argument("--out", type=Path, metavar="FILE",
                     help="also write the set as a JSON set file (for alloc verify --set): B per u = omega^2 [rad^2/s^2], "

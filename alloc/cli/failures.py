@@ -12,6 +12,7 @@ import numpy as np
 from ._common import (
     REPORT_UNITS_NOTE,
     executor_args,
+    finite_float,
     output_args,
     plant_arg,
     report_json,
@@ -42,7 +43,7 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     plant_arg(fl)
     requirements_arg(fl)
     fl.add_argument("--order", type=int, choices=(1, 2), default=1, help="1: single failures; 2: single and double")
-    fl.add_argument("--tilt-deg", type=float, metavar="PHI", help="tilt magnitude with the file's sign pattern (default: the file's tilts)")
+    fl.add_argument("--tilt-deg", type=finite_float, metavar="PHI", help="tilt magnitude with the file's sign pattern (default: the file's tilts)")
     executor_args(fl, default="serial", what="the cases",
                   note=": a case takes milliseconds, less than starting a pool; measured here, 36 cases (--order 2) 1.7 s "
                   "serially against 3.3 s on a 2-worker pool")

@@ -14,6 +14,7 @@ from ..controllability.design_set import (
 )
 from ._common import (
     REPORT_UNITS_NOTE,
+    above_one,
     executor_args,
     output_args,
     plant_arg,
@@ -63,7 +64,7 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     o.add_argument("--condition", choices=CONDITION_DEFINITIONS, default="scaled",
                    help="the constrained condition number: scaled cond(S B), S = 1/channel scales (default, units-free), "
                    "or force_moment: of the unscaled thrust [N] / moment [N m] matrix (the paper's probable reading)")
-    o.add_argument("--condition-limit", type=float, default=None, metavar="C", help="limit of the condition number (default 10)")
+    o.add_argument("--condition-limit", type=above_one, default=None, metavar="C", help="limit of the condition number (default 10)")
     o.add_argument("--objective", choices=("cost", "required_scale"), default="cost",
                    help="minimise J = Σ 1/λ (default, the paper's) or maximise the exact required scale "
                    "(largest s with s·(disturbances ⊕ maneuvers) inside the AMS: the max-min counterpart of J)")

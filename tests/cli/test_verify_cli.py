@@ -351,3 +351,22 @@ def test_verify_exits_1_when_a_method_disagrees(tmp_path, monkeypatch, capsys):
     monkeypatch.setitem(methods.METHODS, "hrep", good)
     assert main(["verify", "--directions", "200", "--single-calls", "20", "--methods", "hrep", "--no-figures", "--quiet",
                  "--out", str(out)]) == 0
+
+
+def test_non_finite_angles_and_limits_are_one_line_and_exit_2(capsys):
+    """``--tilt-deg nan|inf`` (ams, failures) and ``--condition-limit nan|1`` (optimize): refused by the parser, before any
+    stage starts, in one line naming the argument."""
+    import pytest
+
+    from alloc.cli import main
+
+    cases = [(["ams", "--tilt-deg", "nan"], "argument --tilt-deg: expected a finite number; got 'nan'"),
+             (["failures", "--tilt-deg=-inf"], "argument --tilt-deg: expected a finite number; got '-inf'"),
+             (["ams", "--tilt-deg", "ten"], "argument --tilt-deg: expected a number; got 'ten'"),
+             (["optimize", "--condition-limit", "nan"], "argument --condition-limit: expected a finite number; got 'nan'"),
+             (["optimize", "--condition-limit", "1"], "argument --condition-limit: expected a number > 1; got '1'")]
+    for args, message in cases:
+        with pytest.raises(SystemExit) as info:
+            main(args)
+        err = capsys.readouterr().err.strip()
+        assert info.value.code == 2 and err.count("\n") == 0 and message in err, (args, err)
