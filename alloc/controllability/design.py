@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import optimize
 
+from .._validate import as_vector
 from ..aircraft.channels import hover_point
 from ..aircraft.plant import Plant
 from ..aircraft.rotors import tilt_effectiveness
@@ -420,37 +421,24 @@ class DesignProblem:
         Raises
         ------
         InputError
-            If ``tilts`` are not n_rotors finite numbers.
+            If ``tilts`` are not n_rotors finite numbers (:func:`alloc._validate.as_vector`).
         """
-        tilts = self._tilt_vector(tilts)
-        key = tilts.tobytes()
+        try:
+            vector = np.ascontiguousarray(tilts, dtype=float)
+        except (TypeError, ValueError):  # text: as_vector below says so
+            vector = None
         cache = self._effectiveness_cache
-        B = cache.get(key)
+        # only a vector of the right length can be a key: every key was checked (finite) when B was built
+        B = cache.get(vector.tobytes()) if vector is not None and vector.shape == (self.plant.n_rotors,) else None
         if B is None:
-            self._check_finite(tilts)
-            B = self._effectiveness_of(tilts)
+            vector = as_vector(tilts, "tilts", self.plant.n_rotors)
+            key = vector.tobytes()
+            B = self._effectiveness_of(vector)
             B.flags.writeable = False
             cache[key] = B
             if len(cache) > EFFECTIVENESS_CACHE:
                 cache.popitem(last=False)
         return B
-
-    def _tilt_vector(self, tilts: object) -> np.ndarray:
-        """``tilts`` as a contiguous float vector of one angle per rotor (InputError otherwise)."""
-        try:
-            vector = np.ascontiguousarray(tilts, dtype=float)
-        except (TypeError, ValueError):
-            vector = None
-        if vector is None or vector.shape != (self.plant.n_rotors,):
-            found = f"{tilts!r}" if vector is None else f"an array of shape {vector.shape}"
-            raise InputError(f"tilts must be {self.plant.n_rotors} angles [rad], one per rotor of {self.plant.name}; got {found}")
-        return vector
-
-    def _check_finite(self, tilts: np.ndarray) -> None:
-        bad = np.flatnonzero(~np.isfinite(tilts))
-        if bad.size:
-            i = int(bad[0])
-            raise InputError(f"tilts must be finite angles [rad]; rotor {self.plant.rotors[i].name}'s is {tilts[i]}")
 
     def condition_number(self, tilts: np.ndarray, definition: str | None = None) -> float:
         """A condition number of the design: the constrained one (``condition_definition``) unless ``definition`` names another.
@@ -471,9 +459,7 @@ class DesignProblem:
         """
         definition = self.condition_definition if definition is None else definition
         if definition == "force_moment":
-            tilts = self._tilt_vector(tilts)
-            self._check_finite(tilts)
-            return _condition(self._force_moment_of(tilts))
+            return _condition(self._force_moment_of(as_vector(tilts, "tilts", self.plant.n_rotors)))
         if definition != "scaled":
             raise InputError(f"definition must be one of {', '.join(CONDITION_DEFINITIONS)}; got {definition!r}")
         return _condition(self._row_scale[:, None] * self.effectiveness(tilts))

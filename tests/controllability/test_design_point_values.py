@@ -159,7 +159,7 @@ def test_sweep_defaults_to_a_tenth_of_a_degree():
 
 
 def test_every_figure_refuses_tilts_it_cannot_use():
-    """Wrong length, text or a NaN: one InputError naming what was expected and found, before any kernel runs."""
+    """Wrong length or shape, text or a NaN: one InputError naming what was expected and found, before any kernel runs."""
     problem = DesignProblem(EVTOL, TINY, failure_objective="worst")
     nan = EVTOL.tilts_rad.copy()
     nan[2] = np.nan
@@ -167,14 +167,20 @@ def test_every_figure_refuses_tilts_it_cannot_use():
                     problem.point, problem.scales, problem.feasible, problem.objective_value, problem.effectiveness,
                     problem.condition_number, lambda t: problem.condition_number(t, "force_moment")]
     for call in entry_points:
-        with pytest.raises(InputError, match=r"^tilts must be finite angles \[rad\]; rotor P3's is nan$"):
+        with pytest.raises(InputError, match=r"^tilts must be finite; found nan at index \(2\)$"):
             call(nan)
-        with pytest.raises(InputError, match=r"^tilts must be 8 angles \[rad\], one per rotor of evtol8; got an array of shape \(3,\)$"):
+        with pytest.raises(InputError, match=r"^tilts has length 3; expected 8$"):
             call(EVTOL.tilts_rad[:3])
-        with pytest.raises(InputError, match=r"^tilts must be 8 angles \[rad\], one per rotor of evtol8; got 'abc'$"):
+        with pytest.raises(InputError, match=r"^tilts must be an array of numbers; got text 'abc'$"):
             call("abc")
-    with pytest.raises(InputError, match=r"rotor P1's is inf$"):
+        with pytest.raises(InputError, match=r"^tilts must be 1-D; got shape \(1, 8\)$"):
+            call(EVTOL.tilts_rad[None, :])
+    with pytest.raises(InputError, match=r"found inf at index \(0\)$"):
         problem.cost(np.r_[np.inf, EVTOL.tilts_rad[1:]])
+    # a valid design is cached; the same bytes in another shape are not mistaken for it
+    problem.cost(EVTOL.tilts_rad)
+    with pytest.raises(InputError, match=r"^tilts must be 1-D; got shape \(2, 4\)$"):
+        problem.cost(EVTOL.tilts_rad.reshape(2, 4))
     # a list of numbers is taken as it is
     assert problem.cost(list(EVTOL.tilts_rad)) == problem.cost(EVTOL.tilts_rad)
 
