@@ -431,7 +431,7 @@ class DesignProblem:
         # only a vector of the right length can be a key: every key was checked (finite) when B was built
         B = cache.get(vector.tobytes()) if vector is not None and vector.shape == (self.plant.n_rotors,) else None
         if B is None:
-            vector = as_vector(tilts, "tilts", self.plant.n_rotors)
+            vector = self._valid_tilts(tilts, vector)
             key = vector.tobytes()
             B = self._effectiveness_of(vector)
             B.flags.writeable = False
@@ -439,6 +439,14 @@ class DesignProblem:
             if len(cache) > EFFECTIVENESS_CACHE:
                 cache.popitem(last=False)
         return B
+
+    def _valid_tilts(self, tilts: object, vector: np.ndarray | None) -> np.ndarray:
+        """``vector`` (``tilts`` as a float array, None for text) when it holds one finite angle per rotor; else
+        :func:`~alloc._validate.as_vector`'s error, which names what is wrong (checked here first: as_vector costs
+        more than a design's B)."""
+        if vector is None or vector.shape != (self.plant.n_rotors,) or not np.isfinite(vector).all():
+            vector = as_vector(tilts, "tilts", self.plant.n_rotors)
+        return vector
 
     def condition_number(self, tilts: np.ndarray, definition: str | None = None) -> float:
         """A condition number of the design: the constrained one (``condition_definition``) unless ``definition`` names another.
@@ -459,7 +467,11 @@ class DesignProblem:
         """
         definition = self.condition_definition if definition is None else definition
         if definition == "force_moment":
-            return _condition(self._force_moment_of(as_vector(tilts, "tilts", self.plant.n_rotors)))
+            try:
+                vector = np.ascontiguousarray(tilts, dtype=float)
+            except (TypeError, ValueError):  # text: _valid_tilts says so
+                vector = None
+            return _condition(self._force_moment_of(self._valid_tilts(tilts, vector)))
         if definition != "scaled":
             raise InputError(f"definition must be one of {', '.join(CONDITION_DEFINITIONS)}; got {definition!r}")
         return _condition(self._row_scale[:, None] * self.effectiveness(tilts))
