@@ -191,6 +191,14 @@ def mirror_symmetric(plant: Plant, bounds_deg: tuple[float, float] = (-10.0, 50.
     return TiltParameterisation(np.column_stack(columns), np.full(n, np.radians(bounds_deg[0])), np.full(n, np.radians(bounds_deg[1])), tuple(names))
 
 
+def _float_vector(tilts: object) -> np.ndarray | None:
+    """``tilts`` as a contiguous float64 array, or None for text (whose message :func:`~alloc._validate.as_vector` gives)."""
+    try:
+        return np.ascontiguousarray(tilts, dtype=float)
+    except (TypeError, ValueError):
+        return None
+
+
 def _condition(A: np.ndarray) -> float:
     """The 2-norm condition number σ_max/σ_min of a finite A (k, m), k <= m: ``np.linalg.cond``'s value, without its wrapping."""
     sv = np.linalg.svd(A, compute_uv=False)
@@ -423,10 +431,7 @@ class DesignProblem:
         InputError
             If ``tilts`` are not n_rotors finite numbers (:func:`alloc._validate.as_vector`).
         """
-        try:
-            vector = np.ascontiguousarray(tilts, dtype=float)
-        except (TypeError, ValueError):  # text: as_vector below says so
-            vector = None
+        vector = _float_vector(tilts)
         cache = self._effectiveness_cache
         # only a vector of the right length can be a key: every key was checked (finite) when B was built
         B = cache.get(vector.tobytes()) if vector is not None and vector.shape == (self.plant.n_rotors,) else None
@@ -467,11 +472,7 @@ class DesignProblem:
         """
         definition = self.condition_definition if definition is None else definition
         if definition == "force_moment":
-            try:
-                vector = np.ascontiguousarray(tilts, dtype=float)
-            except (TypeError, ValueError):  # text: _valid_tilts says so
-                vector = None
-            return _condition(self._force_moment_of(self._valid_tilts(tilts, vector)))
+            return _condition(self._force_moment_of(self._valid_tilts(tilts, _float_vector(tilts))))
         if definition != "scaled":
             raise InputError(f"definition must be one of {', '.join(CONDITION_DEFINITIONS)}; got {definition!r}")
         return _condition(self._row_scale[:, None] * self.effectiveness(tilts))
