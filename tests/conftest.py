@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -62,3 +64,46 @@ def degenerate_set(request) -> tuple[str, AttainableMomentSet]:
     u_max = rng.random(m) + 0.1
     origin = B @ (u_min + (u_max - u_min) * rng.uniform(0.3, 0.7, m))
     return request.param, AttainableMomentSet(B, u_min, u_max, origin=origin)
+
+
+#: Bound on the platform dependence of a regenerated aerodynamic table, in units in the last place of each
+#: column's largest magnitude: every entry is a sum over at most 7 components of products of a few libm
+#: results (sin, cos, atan2: within 1 ulp each, but not the same bits on every libm) and q-normalised areas,
+#: so its rounding stays within a few tens of ulp of the column's largest value.
+TABLE_ULPS = 32
+
+
+def assert_tables_close(new_csv, committed_csv, *, ulps: int = TABLE_ULPS, show: int = 5) -> None:
+    """A regenerated coefficient table is the committed one: same header and grid exactly, values to ``ulps``.
+
+    Fails fast with a count and the first ``show`` differing rows, never a whole-file diff (pytest's
+    difflib diff of two 10,000-line texts runs for tens of minutes).
+    """
+    new_lines = Path(new_csv).read_text().splitlines()
+    old_lines = Path(committed_csv).read_text().splitlines()
+    assert new_lines[:1] == old_lines[:1], f"header {new_lines[:1]} differs from the committed {old_lines[:1]}"
+    assert len(new_lines) == len(old_lines), f"{len(new_lines)} lines against the committed {len(old_lines)}"
+    new = np.array([[float(v) for v in ln.split(",")] for ln in new_lines[1:]])
+    old = np.array([[float(v) for v in ln.split(",")] for ln in old_lines[1:]])
+    grid_diff = np.flatnonzero(np.any(new[:, :2] != old[:, :2], axis=1))
+    assert grid_diff.size == 0, f"{grid_diff.size} rows have other grid nodes; first: line {grid_diff[0] + 2}"
+    tol = ulps * np.finfo(float).eps * np.max(np.abs(old[:, 2:]), axis=0)
+    bad = np.flatnonzero(np.any(np.abs(new[:, 2:] - old[:, 2:]) > tol, axis=1))
+    if bad.size:
+        rows = "\n".join(f"  line {i + 2}: new {new_lines[i + 1]}\n  {'':{len(str(i + 2)) + 5}} was {old_lines[i + 1]}"
+                         for i in bad[:show])
+        raise AssertionError(f"{bad.size} of {old.shape[0]} rows differ by more than {ulps} ulp of their column's "
+                             f"largest value (tolerances {tol}); the first {min(show, bad.size)}:\n{rows}")
+
+
+def assert_table_metadata_matches(new_json, committed_json) -> None:
+    """The regenerated table's JSON is the committed one but for the CSV's hash (its last bits are the platform's)."""
+    import hashlib
+    import json
+
+    new, old = json.loads(Path(new_json).read_text()), json.loads(Path(committed_json).read_text())
+    new_hash, old_hash = new.pop("csv_sha256"), old.pop("csv_sha256")
+    assert new == old, [k for k in set(new) | set(old) if new.get(k) != old.get(k)]
+    csv_text = (Path(new_json).parent / new["csv"]).read_bytes()
+    assert new_hash == hashlib.sha256(csv_text).hexdigest(), "the new JSON's csv_sha256 is not its CSV's"
+    assert len(old_hash) == 64

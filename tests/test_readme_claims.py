@@ -569,10 +569,51 @@ def _design_row(label: str) -> list[str]:
     return next(r for r in rows if r[0] == label)
 
 
-def _point_cells(pt) -> list[str]:
-    return [f"{pt.cost:.2f}", f"{pt.cost_mean:.4f}", f"{pt.cost_hull:.2f}", f"{pt.oei_worst_cost:.2f}",
-            f"{pt.condition_number_scaled:.2f}", f"{pt.condition_number_force_moment:.2f}", f"{pt.required_scale:.3f}",
-            f"{pt.min_margin:.3f}", f"{pt.mean_margin:.3f}", f"{pt.unique['cost']:.2f}"]
+def _point_values(pt) -> list[float]:
+    """The values of a design row's cells after the angles, in the README's column order."""
+    return [pt.cost, pt.cost_mean, pt.cost_hull, pt.oei_worst_cost, pt.condition_number_scaled,
+            pt.condition_number_force_moment, pt.required_scale, pt.min_margin, pt.mean_margin, pt.unique["cost"]]
+
+
+#: Relative tolerance of a design row's cells evaluated at the row's printed angles, beyond half a unit of the
+#: last printed digit: the angles are printed to 0.1 deg, so the point evaluated is up to 0.05 deg from the design
+#: the row was made from.  J sums are flat at an optimum (second order in the angle error: 1e-4); condition
+#: numbers, scales and margins move to first order (2e-3).
+POINT_RTOL = [1e-4, 1e-4, 1e-4, 1e-4, 2e-3, 2e-3, 2e-3, 2e-3, 2e-3, 1e-4]
+#: How far a searched multi-variable optimum may land from the README's on another platform.  The
+#: 8-variable differential evolution is budget-capped and chaotic in the last bit of its cost: the compiled and the
+#: numpy cost, or two numba/numpy/BLAS builds, round differently and lead it to different, equally good local
+#: optima.  Measured: J 881.75 (numba 0.68) against 882.45 (numpy cost), 0.08 %; the designs' condition numbers
+#: then differ by up to 3.5 %, their required scales by 0.001.
+SEARCH_RTOL = {"J": 2e-3, "cond": 5e-2, "scale": 5e-3}
+
+
+def _printed_decimals(cell: str) -> tuple[float, int]:
+    text = cell.replace("−", "-").replace("*", "").rstrip("°").strip()
+    return float(text), (len(text.split(".")[1]) if "." in text else 0)
+
+
+def assert_printed(cell: str, value: float, rtol: float, what: str) -> None:
+    """``cell`` is ``value`` printed: within half a unit of its last digit, plus ``rtol`` relative.
+
+    Never a comparison of formatted strings, whose last digit flips when a value sits at a rounding half
+    (884.955 prints as 884.95 on one machine and 884.96 on another).
+    """
+    stated, decimals = _printed_decimals(cell)
+    slack = 0.5 * 10.0 ** -decimals * (1 + 1e-9) + rtol * abs(value)
+    assert abs(value - stated) <= slack, f"{what}: the README says {cell}, computed {value!r} (allowed {slack:.3g})"
+
+
+def test_assert_printed_allows_the_last_digit_and_its_tolerance_only():
+    assert_printed("884.96", 884.955, 0.0, "half")
+    assert_printed("884.95", 884.955, 0.0, "half")
+    assert_printed("**1.055**", 1.0551, 0.0, "bold")
+    assert_printed("19.9°", 19.87, 0.0, "degrees")
+    with pytest.raises(AssertionError, match="the README says 884.95, computed 884.97"):
+        assert_printed("884.95", 884.97, 0.0, "off by two in the last digit")
+    with pytest.raises(AssertionError):
+        assert_printed("882.45", 881.75, 1e-4, "another optimum")
+    assert_printed("882.45", 881.75, 2e-3, "another optimum, to the search's tolerance")
 
 
 @pytest.fixture(scope="module")
@@ -584,17 +625,35 @@ def default_study():
     return problem, design_study(problem, mode="both", seed=0)
 
 
-def test_the_multi_variable_row_is_what_optimize_both_computes(default_study):
-    """README l. 455, 468, 488-489: the multi-variable design's angles and every printed digit of its row; its J
-    is no worse than the single-variable or the mirror-symmetric optimum it starts from; every design has 0.00 %
-    failure on the vertex grid."""
+@pytest.mark.parametrize("label", ["initial", "single variable", "multi variable"])
+def test_each_design_row_is_the_design_of_its_printed_angles(default_study, label):
+    """README l. 455-457: every cell of each design row is DesignProblem.point at the row's angles (deterministic;
+    to the printed digit plus POINT_RTOL for the angles' own rounding)."""
+    problem, study = default_study
+    row = _design_row(label)
+    key = {"initial": "initial", "single variable": "single", "multi variable": "multi"}[label]
+    if label == "multi variable":
+        tilts = np.radians([_printed_decimals(x)[0] for x in row[1].split()])
+    else:  # ±phi in the file's sign pattern
+        tilts = np.sign(EVTOL.tilts_rad) * np.radians(_printed_decimals(row[1].split()[0].lstrip("±"))[0])
+        assert np.max(np.abs(np.degrees(study.designs[key]) - np.degrees(tilts))) <= 0.05 + 1e-9
+    pt = problem.point(tilts)
+    for column, (cell, value, rtol) in enumerate(zip(row[2:], _point_values(pt), POINT_RTOL), start=3):
+        assert_printed(cell, value, rtol, f"{label}, column {column}")
+
+
+def test_the_multi_variable_search_finds_the_readme_optimum_to_its_tolerance(default_study):
+    """README l. 457, 468, 488-489: the searched multi-variable J matches the README's to SEARCH_RTOL (a searched,
+    budget-capped optimum: see SEARCH_RTOL); it is no worse than the single-variable or the mirror-symmetric
+    optimum it starts from; every design has 0.00 % failure on the vertex grid."""
     problem, study = default_study
     row = _design_row("multi variable")
-    tilts = study.designs["multi"]
-    assert row[1].replace("−", "-").split() == [f"{x:+.1f}" for x in np.degrees(tilts)]
     pt = study.points["multi"]
-    assert row[2:] == _point_cells(pt)
+    assert_printed(row[2], pt.cost, SEARCH_RTOL["J"], "multi-variable J")
+    assert_printed(row[4], pt.cost_hull, SEARCH_RTOL["J"], "multi-variable J hull")
+    assert_printed(row[8], pt.required_scale, SEARCH_RTOL["scale"], "multi-variable required scale")
     assert pt.cost <= study.points["single"].cost and pt.cost <= problem.point(study.mirror_symmetric).cost
+    assert pt.condition_number_scaled <= problem.condition_limit
     assert all(p.failure_percent == 0.0 for p in study.points.values())
 
 
@@ -621,7 +680,7 @@ def test_the_single_angle_of_each_option_row(option):
 
     row = _option_rows()[option]
     tilts = optimize_single(DesignProblem(EVTOL, **OPTIONS[option]), seed=0)
-    assert f"{np.degrees(np.max(np.abs(tilts))):.1f}°" == row[1]
+    assert_printed(row[1], np.degrees(np.max(np.abs(tilts))), 1e-6, f"{option}: single angle")
     assert np.allclose(np.abs(tilts), np.abs(tilts[0]), rtol=0, atol=0) and np.array_equal(np.sign(tilts), np.sign(EVTOL.tilts_rad))
 
 
@@ -635,26 +694,33 @@ def test_the_multi_variable_columns_of_three_option_rows(default_study):
     for option in ("`--cost-vertices hull`", "`--condition force_moment`"):
         runs.append((option, design_study(DesignProblem(EVTOL, **OPTIONS[option]), mode="both", seed=0).points["multi"]))
     for option, pt in runs:
-        assert rows[option][2:] == [f"{pt.cost:.2f}", f"{pt.cost_hull:.2f}", f"{pt.condition_number_scaled:.2f}",
-                                    f"{pt.condition_number_force_moment:.2f}", f"{pt.required_scale:.3f}"], option
+        _assert_multi_columns(rows[option], pt, option)
+
+
+def _assert_multi_columns(row: list[str], pt, option: str) -> None:
+    """An option row's multi-variable columns are the searched design's, to SEARCH_RTOL; bold iff controllable."""
+    values = [pt.cost, pt.cost_hull, pt.condition_number_scaled, pt.condition_number_force_moment, pt.required_scale]
+    rtols = [SEARCH_RTOL["J"], SEARCH_RTOL["J"], SEARCH_RTOL["cond"], SEARCH_RTOL["cond"], SEARCH_RTOL["scale"]]
+    for cell, value, rtol, name in zip(row[2:], values, rtols, ("J", "J hull", "cond(S B)", "cond F/M", "required scale")):
+        assert_printed(cell, value, rtol, f"{option}: multi-variable {name}")
+    assert row[6].startswith("**") == (pt.required_scale >= 1), f"{option}: the README bolds the controllable design only"
 
 
 @pytest.mark.parametrize("option", ["`--failure-objective worst`", "`--objective required_scale`"])
 def test_the_multi_variable_columns_of_the_two_searched_option_rows(option):
     """README l. 469-470: the multi-variable J, J hull, both condition numbers and the required scale of
-    ``--failure-objective worst`` (and its OEI worst J, 1164.14) and ``--objective required_scale``: one
-    ``--mode both`` study each (about 25 s and 20 s here)."""
+    ``--failure-objective worst`` (and its OEI worst J, 1164.14) and ``--objective required_scale``, to SEARCH_RTOL:
+    one ``--mode both`` study each (about 22 s and 15 s here, the longest tests of the suite: the two searches
+    that the README quotes, with nothing cheaper that reproduces their optimum)."""
     from alloc.controllability.design import DesignProblem, design_study
 
     row = _option_rows()[option]
     study = design_study(DesignProblem(EVTOL, **OPTIONS[option]), mode="both", seed=0)
     pt = study.points["multi"]
-    scale = f"{pt.required_scale:.3f}"
-    scale = f"**{scale}**" if pt.required_scale >= 1 else scale  # the README bolds the one controllable design
-    assert row[2:] == [f"{pt.cost:.2f}", f"{pt.cost_hull:.2f}", f"{pt.condition_number_scaled:.2f}",
-                       f"{pt.condition_number_force_moment:.2f}", scale]
+    _assert_multi_columns(row, pt, option)
     if option == "`--failure-objective worst`":
-        assert f"OEI worst {pt.oei_worst_cost:.2f})" in row[0]
+        stated = row[0].split("OEI worst")[1].strip(" )")
+        assert_printed(stated, pt.oei_worst_cost, SEARCH_RTOL["J"], f"{option}: OEI worst J")
 
 
 def _bench_report():

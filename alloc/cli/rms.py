@@ -175,7 +175,8 @@ def verdict_lines(res) -> list[str]:
             f"phi {src['phi_deg']:.1f} deg, theta {src['theta_deg']:.1f} deg")
         corner = "" if b.maneuver_corner is None else " + maneuver corner (" + ", ".join(
             f"{c} {v:+.3g}" for c, v in zip(res.channels, b.maneuver_corner)) + ")"
-        lines.append(f"  binding case: facet {b.facet}, disturbance point {b.point_index} ({where}){corner}")
+        twins = "" if not b.tied_facets else " (tied with facet " + ", ".join(str(j) for j in b.tied_facets) + ")"
+        lines.append(f"  binding case: facet {b.facet}{twins}, disturbance point {b.point_index} ({where}){corner}")
     d = ", ".join(f"{c} {v:+.4f}" for c, v in zip(res.channels, wd.direction))
     m = wd.margin if math.isfinite(wd.margin) else float("-inf")
     lines.append(f"worst direction (searched, grid-free): m = {m:.4f} along ({d}); "

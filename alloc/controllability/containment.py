@@ -44,6 +44,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._ties import SEARCH_TIE_RTOL, tied_with, tolerant_argmax, tolerant_argmin, tolerant_order
 from .._validate import as_directions, as_matrix, as_points, as_vector
 from ..errors import InputError, OriginOutsideError, ShapeError
 from ..geometry import zonotope as zt
@@ -269,7 +270,7 @@ def _containment_scale(b: np.ndarray, h: np.ndarray, tol: float) -> tuple[float,
     if zero.size:
         return 0.0, int(zero[0])
     ratio = np.where(facing, b / np.where(facing, h, 1.0), np.inf)
-    j = int(np.argmin(ratio))
+    j = tolerant_argmin(ratio)  # mirror facets tie: the first in facet order, not the one rounding favours
     return float(ratio[j]), j
 
 
@@ -309,6 +310,10 @@ class Binding:
         ``h_D(normal) = normal . point``.
     support_maneuver : float
         ``h_M(normal) = normal . maneuver_corner`` (0 for the disturbance scale).
+    tied_facets : tuple of int
+        The other facets whose scale ties with this one's within 1e-12
+        relative (a mirror-symmetric set's twin facets), in facet order; the
+        record names the first of them all (:mod:`alloc._ties`).
     """
 
     scale: float
@@ -320,6 +325,7 @@ class Binding:
     maneuver_corner: np.ndarray | None
     support_disturbance: float
     support_maneuver: float
+    tied_facets: tuple[int, ...] = ()
 
     @property
     def support(self) -> float:
@@ -339,6 +345,7 @@ class Binding:
             "support_disturbance": float(self.support_disturbance),
             "support_maneuver": float(self.support_maneuver),
             "support": float(self.support),
+            "tied_facets": [int(j) for j in self.tied_facets],
         }
 
 
@@ -523,7 +530,7 @@ def exact_containment(
 
     n, b = ams.normals, ams.offsets
     extent = float(np.max(np.linalg.norm(p, axis=1)))
-    h_d, arg, violation, point_scales = _point_pass(n, b, p, SUPPORT_TOL * extent, chunk)
+    h_d, _, violation, point_scales = _point_pass(n, b, p, SUPPORT_TOL * extent, chunk)
     h_m, corners = _support_of_box(n, w)
 
     s_d, j_d = _containment_scale(b, h_d, SUPPORT_TOL * extent)
@@ -532,19 +539,28 @@ def exact_containment(
     def binding(scale: float, j: int, with_box: bool) -> Binding | None:
         if j < 0:
             return None
+        # The first point (in point order) whose support on facet j ties with the maximum.
+        point = tolerant_argmax(p @ n[j])
+        support = h_d + h_m if with_box else h_d
+        tied: tuple[int, ...] = ()
+        if 0 < scale < math.inf:
+            facing = support > 0
+            ratio = np.where(facing, b / np.where(facing, support, 1.0), np.inf)
+            tied = tuple(tied_with(ratio, j))
         return Binding(
             scale=scale,
             facet=j,
             normal=_readonly(n[j]),
             offset=float(b[j]),
-            point_index=int(arg[j]),
-            point=_readonly(p[arg[j]]),
+            point_index=point,
+            point=_readonly(p[point]),
             maneuver_corner=_readonly(corners[j]) if with_box else None,
             support_disturbance=float(h_d[j]),
             support_maneuver=float(h_m[j]) if with_box else 0.0,
+            tied_facets=tied,
         )
 
-    worst = int(np.argmax(violation))
+    worst = tolerant_argmax(violation)
     return ContainmentResult(
         disturbance_scale=s_d,
         required_scale=s_r,
@@ -741,7 +757,7 @@ def _sphere_spacing(n: int, k: int) -> float:
 
 def _pick_starts(x: np.ndarray, m: np.ndarray, count: int, separation: float) -> list[int]:
     """The ``count`` best rows of x (unit, scaled coordinates), each at least ``separation`` rad from the others."""
-    order = np.argsort(m, kind="stable")
+    order = tolerant_order(m)  # tied margins (mirror directions) in index order, not in rounding order
     chosen: list[int] = []
     cos_sep = math.cos(separation)
     for i in order[: max(50 * count, count)]:
@@ -794,6 +810,35 @@ def _snap_to_vertex(hn: np.ndarray, hb: np.ndarray, size: float, d: np.ndarray) 
             continue
         out.extend(v for v in ends if np.max(hn @ v - hb) <= 1e-9 * size and np.linalg.norm(v) > 0)
     return out
+
+
+def _canonical_worst(candidates: list[tuple[float, np.ndarray]]) -> np.ndarray:
+    """The candidate of smallest margin; among margins tied within SEARCH_TIE_RTOL, the lexicographically smallest direction.
+
+    Mirror-symmetric sets have worst directions in mirror pairs whose margins
+    agree to rounding; the pick must not follow the last bits.  Directions
+    are compared component by component in channel order, components within
+    1e-6 of each other counting as equal (both are unit vectors found by the
+    same search); the first component that differs decides, smaller first.
+    """
+    margins = np.array([c[0] for c in candidates])
+    finite = np.isfinite(margins)
+    best = float(np.min(margins))
+    if not np.isfinite(best):
+        return candidates[int(np.argmin(margins))][1]
+    tied = [c[1] for c, ok in zip(candidates, finite) if ok and c[0] - best <= SEARCH_TIE_RTOL * max(abs(best), 1.0)]
+
+    def key_less(a: np.ndarray, b: np.ndarray) -> bool:
+        for ai, bi in zip(a, b):
+            if abs(ai - bi) > 1e-6:
+                return bool(ai < bi)
+        return False
+
+    chosen = tied[0]
+    for cand in tied[1:]:
+        if key_less(cand, chosen):
+            chosen = cand
+    return chosen
 
 
 def worst_margin_direction(
@@ -882,9 +927,9 @@ def worst_margin_direction(
     d = x * s
     m = _margin_from_gauges(g_ams.batch(d), g_hull.batch(d), np.max(np.abs(d) * inv_w, axis=1))
     n_eval = x.shape[0]
-    i0 = int(np.argmin(m))
+    i0 = tolerant_argmin(m)
     start_margin = float(m[i0])
-    best_x, best_m = x[i0].copy(), start_margin
+    candidates: list[tuple[float, np.ndarray]] = [(start_margin, x[i0].copy())]
 
     def margin_one(xv: np.ndarray) -> float:
         dv = s * xv
@@ -895,7 +940,7 @@ def worst_margin_direction(
         a_d = 1.0 / g_d if g_d > 0 else math.inf
         return 1.0 - g_a * (a_d + 1.0 / float(np.max(np.abs(dv) * inv_w)))
 
-    if math.isfinite(best_m) and n_refine > 0 and k >= 2:
+    if math.isfinite(start_margin) and n_refine > 0 and k >= 2:
         spacing = _sphere_spacing(x.shape[0], k)
         for i in _pick_starts(x, m, n_refine, spacing):
             x0 = x[i]
@@ -924,9 +969,9 @@ def worst_margin_direction(
                 n_eval += 1
                 if val <= local_m:
                     local_m, local_x = val, cand
-            if local_m < best_m:
-                best_m, best_x = local_m, local_x / np.linalg.norm(local_x)
+            candidates.append((local_m, local_x / np.linalg.norm(local_x)))
 
+    best_x = _canonical_worst(candidates)
     direction = s * best_x
     direction = direction / np.linalg.norm(direction)
     a_a = float(boundary_scale(ams, direction[None, :])[0])

@@ -21,6 +21,7 @@ from itertools import combinations
 
 import numpy as np
 
+from .._ties import tolerant_order
 from ..aircraft.channels import CHANNELS, hover_point
 from ..aircraft.plant import Plant
 from ..aircraft.rotors import effectiveness_matrix
@@ -325,6 +326,14 @@ def _worst_first(case: FailureCase) -> tuple:
     return (1, case.required_scale, case.min_margin, case.mean_margin)
 
 
+def _sorted_worst_first(cases: list[FailureCase]) -> list[FailureCase]:
+    """The cases by :func:`_worst_first`, values tied within 1e-12 relative (mirror rotors) in case order."""
+    if not cases:
+        return []
+    keys = np.array([_worst_first(c) for c in cases], dtype=float).T
+    return [cases[i] for i in tolerant_order(*keys)]
+
+
 def analyse_failures(
     plant: Plant,
     req: Requirements | None = None,
@@ -366,4 +375,4 @@ def analyse_failures(
     maneuver = np.array([nominal.requirements.maneuver[c] for c in nominal.channels])
     tasks = [(plant, f, t, nominal.channels, nominal.directions, nominal.a_required, nominal.disturbance.points, maneuver) for f in cases]
     results = run_map(_case, tasks, map, progress)
-    return FailureAnalysis(nominal, sorted(results, key=_worst_first), order if failures is None else None)
+    return FailureAnalysis(nominal, _sorted_worst_first(list(results)), order if failures is None else None)

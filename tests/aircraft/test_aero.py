@@ -26,6 +26,7 @@ from alloc.aircraft.tables import (
     write_table,
 )
 from alloc.errors import DataFileError, InputError
+from conftest import assert_table_metadata_matches, assert_tables_close
 
 DATA = Path(__file__).resolve().parents[2] / "data" / "aero"
 COMMAND = "alloc aero build --plant evtol8"
@@ -295,8 +296,9 @@ def test_write_load_round_trip_is_exact(plant, model, tmp_path):
     assert np.array_equal(load_table(tmp_path / "s.csv").values, built.values)
 
 
-def test_regenerating_gives_the_committed_bytes(plant, tmp_path):
-    """``alloc aero build --plant evtol8`` = build_table + write_table with the defaults: identical bytes."""
+def test_regenerating_gives_the_committed_table(plant, tmp_path):
+    """``alloc aero build --plant evtol8`` = build_table + write_table with the defaults: the committed grid and
+    metadata exactly, the coefficients to TABLE_ULPS ulp of each column (their last bits are the platform's libm)."""
     write_table(
         build_table(plant),
         tmp_path / "evtol8.csv",
@@ -304,8 +306,28 @@ def test_regenerating_gives_the_committed_bytes(plant, tmp_path):
         model_parameters=BuildUpModel(plant).parameters,
         command=COMMAND,
     )
-    for name in ("evtol8.csv", "evtol8.json"):
-        assert (tmp_path / name).read_bytes() == (DATA / name).read_bytes(), f"{name} differs from the committed file"
+    assert_tables_close(tmp_path / "evtol8.csv", DATA / "evtol8.csv")
+    assert_table_metadata_matches(tmp_path / "evtol8.json", DATA / "evtol8.json")
+    again = tmp_path / "again"
+    again.mkdir()
+    write_table(build_table(plant), again / "evtol8.csv", again / "evtol8.json",
+                model_parameters=BuildUpModel(plant).parameters, command=COMMAND)
+    for name in ("evtol8.csv", "evtol8.json"):  # in one environment, the same table gives the same bytes
+        assert (again / name).read_bytes() == (tmp_path / name).read_bytes(), name
+
+
+def test_the_table_check_reports_the_first_rows_and_a_count(tmp_path):
+    """A table off in its last digits fails with a count and the first rows, at once (no whole-file diff)."""
+    lines = (DATA / "evtol8.csv").read_text().splitlines()
+    for i in (2, 500, 9000):
+        fields = lines[i].split(",")
+        fields[2] = repr(float(fields[2]) + 1e-6)
+        lines[i] = ",".join(fields)
+    (tmp_path / "off.csv").write_text("\n".join(lines) + "\n")
+    with pytest.raises(AssertionError, match=r"^3 of 10585 rows differ by more than 32 ulp") as info:
+        assert_tables_close(tmp_path / "off.csv", DATA / "evtol8.csv")
+    assert "line 3:" in str(info.value) and "line 9001:" in str(info.value)
+    assert_tables_close(DATA / "evtol8.csv", DATA / "evtol8.csv")
 
 
 def test_json_names_model_parameters_and_command():

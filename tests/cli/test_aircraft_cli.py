@@ -14,14 +14,16 @@ from alloc import AttainableMomentSet, boundary_scale
 from alloc.aircraft import hover_ams, load_plant
 from alloc.cli import main
 from alloc.runtime.files import load_set
+from conftest import assert_table_metadata_matches, assert_tables_close
 
 DATA = Path(__file__).resolve().parents[2] / "data" / "aero"
 
 
-def test_aero_build_regenerates_the_committed_tables_bit_for_bit(tmp_path, capsys):
+def test_aero_build_regenerates_the_committed_tables(tmp_path, capsys):
+    """The grid and metadata exactly, the coefficients to a few ulp (conftest.TABLE_ULPS)."""
     assert main(["aero", "build", "--plant", "evtol8", "--out", str(tmp_path)]) == 0
-    for name in ("evtol8.csv", "evtol8.json"):
-        assert (tmp_path / name).read_bytes() == (DATA / name).read_bytes(), name
+    assert_tables_close(tmp_path / "evtol8.csv", DATA / "evtol8.csv")
+    assert_table_metadata_matches(tmp_path / "evtol8.json", DATA / "evtol8.json")
     assert "145 x 73 grid" in capsys.readouterr().out
 
 

@@ -67,8 +67,10 @@ def test_failure_sweep_is_worst_first_and_mirror_symmetric():
     nominal, cases = analysis.nominal, analysis.cases
     assert len(cases) == 8 + 28
     # worst first by the exact measure: hover lost (largest violation first), then the required scale
+    # (values tied within 1e-12 relative keep the case order, so neighbours are sorted to that tolerance)
     keys = [(c.hover_possible, c.required_scale if c.hover_possible else -c.hover_violation) for c in cases]
-    assert keys == sorted(keys)
+    for (h1, v1), (h2, v2) in zip(keys[:-1], keys[1:]):
+        assert h1 < h2 or (h1 == h2 and v1 <= v2 + 1e-12 * max(abs(v1), abs(v2)))
     by_label = {c.label: c for c in cases}
     for i in range(4):  # P(i+1) and its mirror P(i+5) fail alike
         a, b = by_label[f"P{i + 1} off"], by_label[f"P{i + 5} off"]
@@ -240,3 +242,23 @@ def test_failures_report_acai_and_hover_lost_on_a_plant_with_idle_rotors():
     data = json.loads(dumps(analysis.to_dict()))
     assert data["cases"][0]["case"] == "nominal" and data["cases"][1]["mean_margin"] is None  # NaN written as null
     assert data["cases"][1]["acai"] == pytest.approx(analysis.cases[0].acai)
+
+
+def test_mirror_cases_are_listed_in_rotor_order_whatever_their_last_bits():
+    """Tied cases (values within 1e-12 relative) keep the case order: P1 before P5 even when rounding makes P5 a
+    hair worse; values that really differ still decide."""
+    from types import SimpleNamespace
+
+    from alloc.controllability.failures import _sorted_worst_first
+
+    def case(label, scale, min_m, lost=False, violation=0.0):
+        return SimpleNamespace(label=label, hover_possible=not lost, hover_violation=violation, required_scale=scale,
+                               min_margin=min_m, mean_margin=0.5)
+
+    eps = np.finfo(float).eps
+    cases = [case("P1", 0.266 * (1 + 3 * eps), 0.06), case("P2", 0.41, 0.19), case("P5", 0.266, 0.06 * (1 - 5 * eps)),
+             case("P3", 0.266 * (1 + 1e-9), 0.06), case("P4", 0.0, 0.0, lost=True, violation=2.0)]
+    assert [c.label for c in _sorted_worst_first(cases)] == ["P4", "P1", "P5", "P3", "P2"]
+    assert [c.label for c in _sorted_worst_first(cases[::-1])] == ["P4", "P5", "P1", "P3", "P2"]  # the given order decides ties
+    analysis = analyse_failures(EVTOL, FAST, order=1)
+    assert [c.label for c in analysis.cases] == [f"P{i} off" for i in (1, 5, 4, 8, 3, 7, 2, 6)]

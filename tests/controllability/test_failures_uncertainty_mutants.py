@@ -543,9 +543,11 @@ def test_a_lost_hover_case_reports_zero_scales_and_no_margins(quad_analysis):
         assert (
             row["disturbance_points_outside"] is None and row["acai"] == case.acai < 0
         )
-    # Worst first: the largest violation first.
+    # Worst first: the largest violation first (violations tied within 1e-12 relative in rotor order).
     v = [c.hover_violation for c in cases]
-    assert v == sorted(v, reverse=True)
+    assert all(a >= b * (1 - 1e-12) for a, b in zip(v[:-1], v[1:]))
+    tied = [c.failure.rotors for c in cases if abs(c.hover_violation - v[0]) <= 1e-12 * v[0]]
+    assert tied == sorted(tied)
 
 
 def test_rows_and_csv_of_an_analysis(quad_analysis):
