@@ -2,8 +2,8 @@
 
 Every error alloc raises on purpose derives from :class:`AllocError`, and also
 from the builtin exception a caller would expect (``ValueError`` for bad values,
-``ImportError`` for a missing optional solver), so ``except ValueError`` keeps
-working.  Messages name the argument, what was found and what was expected.
+``ImportError`` for a missing optional solver, ``RuntimeError`` for a solver
+that failed), so ``except ValueError`` keeps working.  Messages name the argument, what was found and what was expected.
 """
 
 from __future__ import annotations
@@ -20,6 +20,7 @@ __all__ = [
     "DirectionError",
     "UnknownMethodError",
     "SolverUnavailableError",
+    "SolverFailedError",
     "OriginOutsideError",
     "FlatSetError",
     "SetTooLargeError",
@@ -69,6 +70,17 @@ class WorkerLostError(AllocError, RuntimeError):
 
 class SolverUnavailableError(DependencyUnavailableError):
     """A method needs an optional package that is not installed; the message says which."""
+
+
+class SolverFailedError(AllocError, RuntimeError):
+    """An LP backend failed in a way alloc cannot recover from; the message names the backend and what it said.
+
+    Raised when a backend cannot build its model for a set (the solver library
+    rejected it, or raised while it was being built) or when the library fails
+    in a way that leaves no answer for any direction (e.g. a panic inside
+    Clarabel).  A solver that fails on one direction only does not raise it:
+    that direction gets the status ``"failed"`` and the batch goes on.
+    """
 
 
 class OriginOutsideError(InputError):

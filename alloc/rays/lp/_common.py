@@ -46,6 +46,13 @@ the status is ``"check_failed"``, as it is when nothing is proved; the
 message says why.  Finally :func:`check_solution` recomputes the residual and
 the bounds in the caller's units.  Nothing here imports a solver package.
 
+Solver failures (:func:`solver_exception`): a solver library that raises while
+solving one direction gives that direction the status ``"failed"`` (the
+message names the backend, the call and what it said) and the batch goes on;
+a library that cannot build the model for the set, raises in a way that says
+it does not work here (``TypeError``, ``AttributeError``, ...) or panics
+raises :class:`~alloc.errors.SolverFailedError`.
+
 The rounding floor: the scaled set has unit half-width, so ``eps (2 + t)`` is
 one rounding of a residual; origins within about 1e-14 of the set's size
 from the boundary are at that floor, as they are for the geometric methods.
@@ -61,7 +68,7 @@ from typing import ClassVar, Protocol
 
 import numpy as np
 
-from ...errors import ShapeError, SolverUnavailableError
+from ...errors import AllocError, ShapeError, SolverFailedError, SolverUnavailableError
 
 __all__ = [
     "CHECK_RTOL",
@@ -89,6 +96,8 @@ __all__ = [
     "quiet_highs",
     "require_package",
     "scaled_dual_bound",
+    "solver_exception",
+    "solver_failed",
 ]
 
 #: The statuses an :class:`LPSolution` can carry.
@@ -1041,6 +1050,97 @@ class RawAnswer:
     dual: np.ndarray | None = None
 
 
+#: Longest solver text quoted in a message (cvxpy's "Cannot unpack invalid solution" prints whole arrays).
+_QUOTE_MAX = 300
+
+#: Exceptions a solver library raises when one solve fails (numerical trouble, a status it cannot unpack,
+#: a C++ exception turned into RuntimeError): that direction's status becomes "failed".  Clarabel raises a
+#: bare ``Exception`` for bad data; that is counted here too.  Subclasses in :data:`_MODEL_LEVEL` are not.
+_PER_DIRECTION: tuple[type[BaseException], ...] = (ValueError, RuntimeError, ArithmeticError)
+#: Subclasses of the above that say the library does not work here at all (not one bad solve).
+_MODEL_LEVEL: tuple[type[BaseException], ...] = (NotImplementedError, RecursionError)
+
+
+def _quote(exc: BaseException) -> str:
+    """``"Type: text"`` of an exception on one line, at most :data:`_QUOTE_MAX` characters of text."""
+    text = " ".join(str(exc).split())
+    if len(text) > _QUOTE_MAX:
+        text = text[: _QUOTE_MAX - 3] + "..."
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+
+
+def _is_panic(exc: BaseException) -> bool:
+    """True for a Rust panic surfacing through pyo3 (``pyo3_runtime.PanicException``, a ``BaseException``)."""
+    return type(exc).__name__ == "PanicException"
+
+
+def solver_failed(method: str, what: str) -> SolverFailedError:
+    """The :class:`~alloc.errors.SolverFailedError` for backend ``method``: its name, what happened, what to try.
+
+    Parameters
+    ----------
+    method : str
+        The backend's method name (``"lp:highs"``, ``"cvxpy:HIGHS"``, ...), which starts the message.
+    what : str
+        What the solver library did or said (one line).
+
+    Returns
+    -------
+    SolverFailedError
+        For the caller to raise (``raise solver_failed(...) from exc``).
+    """
+    others = ", ".join(repr(name) for name in ("lp:highs", "scipy", "lp:clarabel") if name != method)
+    return SolverFailedError(
+        f"{method}: {' '.join(what.split())}; try another LP backend ({others}) or a geometric method "
+        f"('hrep' for rays, 'geometric' for allocation), and please report it with the set"
+    )
+
+
+def solver_exception(
+    method: str, call: str, exc: BaseException, per_direction: tuple[type[BaseException], ...] = ()
+) -> RawAnswer:
+    """Map an exception a solver library raised while solving one direction.
+
+    Call it from ``except BaseException as exc:`` around the library calls of
+    a backend's ``_run`` (and nothing else); it returns or raises.
+
+    Parameters
+    ----------
+    method : str
+        The backend's method name (named in the message).
+    call : str
+        The library call that raised, e.g. ``"problem.solve"``.
+    exc : BaseException
+        What it raised.
+    per_direction : tuple of exception types, optional
+        The library's own exceptions for a failed solve (e.g. ``cvxpy.error.SolverError``),
+        besides ``ValueError``, ``RuntimeError``, ``ArithmeticError`` and a bare ``Exception``.
+
+    Returns
+    -------
+    RawAnswer
+        Status ``"error"`` (reported as ``"failed"`` for this direction only) with
+        the message ``"<method>: <call> raised <Type>: <text>"``, for a failed solve.
+
+    Raises
+    ------
+    SolverFailedError
+        For a Rust panic (the solver's state cannot be trusted afterwards) or any
+        other exception (``TypeError``, ``AttributeError``, ``NotImplementedError``,
+        ...: the library does not work here, for any direction), chained to ``exc``.
+    BaseException
+        ``exc`` itself for ``KeyboardInterrupt``, ``SystemExit``, ``MemoryError``
+        and alloc's own errors, which are not the solver's to map.
+    """
+    if _is_panic(exc):
+        raise solver_failed(method, f"{call} panicked ({_quote(exc)}); the solver cannot be used further") from exc
+    if not isinstance(exc, Exception) or isinstance(exc, (MemoryError, AllocError)):
+        raise exc
+    if (type(exc) is Exception or isinstance(exc, _PER_DIRECTION + per_direction)) and not isinstance(exc, _MODEL_LEVEL):
+        return RawAnswer("error", f"{method}: {call} raised {_quote(exc)}")
+    raise solver_failed(method, f"{call} raised {_quote(exc)}") from exc
+
+
 class LPRayBackend:
     """The one solve path of every LP backend: scale, build once, then per direction run, map, prove, check.
 
@@ -1066,6 +1166,12 @@ class LPRayBackend:
     ------
     SolverUnavailableError
         If the backend's package is not installed (the message names it).
+    SolverFailedError
+        If the solver library cannot build the model for this set: a backend's
+        own check failed, or ``_build`` raised anything but an
+        :class:`~alloc.errors.AllocError` (that exception is the cause).
+        :meth:`solve` raises it too when the library fails in a way that is
+        not one direction's (see :func:`solver_exception`).
     """
 
     method: ClassVar[str] = ""
@@ -1083,7 +1189,14 @@ class LPRayBackend:
         self.warm_start = bool(warm_start)
         self._problem = RayProblem(ams)
         self._scaled = ScaledRayLP(self._problem)
-        self._build(module, self._scaled)
+        try:
+            self._build(module, self._scaled)
+        except AllocError:
+            raise
+        except BaseException as exc:
+            if not (_is_panic(exc) or isinstance(exc, Exception)) or isinstance(exc, MemoryError):
+                raise
+            raise solver_failed(self.method, f"building the ray LP for this set failed: {_quote(exc)}") from exc
 
     def _build(self, module: ModuleType, lp: ScaledRayLP) -> None:  # pragma: no cover - abstract
         raise NotImplementedError
@@ -1112,7 +1225,16 @@ class LPRayBackend:
         -------
         LPSolution
             ``scale`` is in units of the length of ``direction``; ``"optimal"``
-            only when proved (see :meth:`ScaledRayLP.certify`).
+            only when proved (see :meth:`ScaledRayLP.certify`).  A solver that
+            fails on this direction (an error status, or an exception
+            :func:`solver_exception` maps) gives ``"failed"``, its message
+            naming the backend and what the solver said.
+
+        Raises
+        ------
+        SolverFailedError
+            If the solver library fails in a way that is not this direction's
+            (a panic, or an exception saying the library does not work here).
         """
         p = self._problem
         lp = self._scaled

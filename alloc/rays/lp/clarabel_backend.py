@@ -22,6 +22,16 @@ The optimality certificate is ``DefaultSolution.z[:k]``, Clarabel's dual
 variables of the zero-cone (equality) rows; with Clarabel's convention
 (``q + A' z = 0``, ``z`` in the dual cone) they satisfy ``z·d_hat < 0`` here,
 which the common path turns round.
+
+Failures: ``DefaultSolver`` rejecting the data (Clarabel raises a bare
+``Exception``, "Bad input data: ...") or not allowing data updates is a
+model-level failure, :class:`~alloc.errors.SolverFailedError`.  Per direction,
+``update`` or ``solve`` raising an ``Exception`` gives that direction the
+status ``"failed"``, as does a solver status other than ``Solved``/
+``AlmostSolved`` and the infeasibility ones (e.g. ``NumericalError``,
+``MaxIterations``); a Rust panic (``PanicException``, a ``BaseException``)
+raises :class:`~alloc.errors.SolverFailedError`, since the solver's state
+cannot be trusted after it (:func:`~alloc.rays.lp._common.solver_exception`).
 """
 
 from __future__ import annotations
@@ -31,7 +41,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from ._common import LPRayBackend, RawAnswer, ScaledRayLP
+from ._common import LPRayBackend, RawAnswer, ScaledRayLP, solver_exception, solver_failed
 
 __all__ = ["CLARABEL_TOL", "ClarabelRaySolver"]
 
@@ -59,6 +69,8 @@ class ClarabelRaySolver(LPRayBackend):
     ------
     SolverUnavailableError
         If clarabel is not installed.
+    SolverFailedError
+        If Clarabel rejects the model's data or does not allow data updates on it.
     """
 
     method = "lp:clarabel"
@@ -116,20 +128,35 @@ class ClarabelRaySolver(LPRayBackend):
         settings.tol_infeas_rel = CLARABEL_TOL
         settings.tol_ktratio = 1e-8
 
-        self._solver = clarabel.DefaultSolver(P, q, A, b, cones, settings)
+        try:
+            self._solver = clarabel.DefaultSolver(P, q, A, b, cones, settings)
+        except Exception as exc:  # noqa: BLE001 - Clarabel raises a bare Exception for bad data
+            if isinstance(exc, MemoryError):
+                raise
+            raise solver_failed(
+                self.method, f"clarabel rejected the ray LP model ({n_rows} rows, {m + 1} columns): "
+                f"DefaultSolver raised {type(exc).__name__}: {exc}"
+            ) from exc
         if not self._solver.is_data_update_allowed():
-            raise RuntimeError("clarabel does not allow data updates on the ray LP solver (presolve active?)")
+            raise solver_failed(
+                self.method,
+                f"clarabel {getattr(clarabel, '__version__', '?')} does not allow data updates on the ray LP "
+                "solver (is_data_update_allowed() is False; presolve_enable = False was set)",
+            )
         self._lam_idx = np.arange(a, a + k, dtype=np.int64)
         self._m = m
         self._k = k
 
     def _run(self, d_hat: np.ndarray) -> RawAnswer:
         solver = self._solver
-        solver.update(A=(self._lam_idx, -d_hat))
+        try:
+            solver.update(A=(self._lam_idx, -d_hat))
+        except BaseException as exc:
+            return solver_exception(self.method, "clarabel update", exc)
         try:
             sol = solver.solve()
-        except Exception as exc:  # noqa: BLE001 - a panic or numerical failure inside the Rust code
-            return RawAnswer("error", f"clarabel raised {type(exc).__name__}: {exc}")
+        except BaseException as exc:  # a numerical failure (status "failed") or a panic (SolverFailedError)
+            return solver_exception(self.method, "clarabel solve", exc)
         status = str(sol.status)
         if status not in ("Solved", "AlmostSolved"):
             return RawAnswer(status, status)

@@ -13,6 +13,15 @@ starts from the previous solution; Clarabel re-uses its solver object and
 updates its data).  The optimality certificate is the equality constraint's
 ``dual_value`` (cvxpy's Lagrange multipliers, one per row; the common path
 accepts either sign).
+
+Failures: a problem that is not DPP, or cvxpy raising while the problem is
+built, is a model-level failure, :class:`~alloc.errors.SolverFailedError`.
+``problem.solve`` raising ``cvxpy.error.SolverError`` (the solver reported an
+error), ``ValueError`` (e.g. "Cannot unpack invalid solution" for a status
+cvxpy does not know), ``RuntimeError`` or Clarabel's bare ``Exception`` gives
+that direction the status ``"failed"`` (the problem's stale status and values
+are not read); anything else is mapped by
+:func:`~alloc.rays.lp._common.solver_exception`.
 """
 
 from __future__ import annotations
@@ -31,6 +40,8 @@ from ._common import (
     SetData,
     quiet_highs,
     require_package,
+    solver_exception,
+    solver_failed,
 )
 
 __all__ = ["CvxpyClarabelRaySolver", "CvxpyHighsRaySolver", "CvxpyRaySolver"]
@@ -62,6 +73,8 @@ class CvxpyRaySolver(LPRayBackend):
     ------
     SolverUnavailableError
         If cvxpy is missing or the solver is not in ``cvxpy.installed_solvers()``.
+    SolverFailedError
+        If the problem cvxpy builds is not DPP (it would be recompiled on every solve).
     """
 
     solver: ClassVar[str] = ""
@@ -103,17 +116,22 @@ class CvxpyRaySolver(LPRayBackend):
         ]
         self._rows = constraints[0]
         self._prob = cp.Problem(cp.Maximize(self._t), constraints)
-        if not self._prob.is_dpp():  # pragma: no cover - a guard on cvxpy's behaviour
-            raise RuntimeError("the cvxpy ray LP is not DPP; it would be recompiled on every solve")
+        if not self._prob.is_dpp():  # a guard on cvxpy's behaviour
+            raise solver_failed(
+                self.method,
+                f"cvxpy {cp.__version__} does not accept the ray LP as DPP (problem.is_dpp() is False), "
+                "so it would be recompiled on every solve",
+            )
         self._options = dict(self.solver_options)
 
     def _run(self, d_hat: np.ndarray) -> RawAnswer:
         cp = self._cp
-        self._d.value = d_hat
         try:
+            self._d.value = d_hat
             self._prob.solve(solver=self.solver, warm_start=self.warm_start, **self._options)
-        except cp.error.SolverError as exc:
-            return RawAnswer("error", f"cvxpy {self.solver}: {exc}")
+        except BaseException as exc:
+            # Returns a "failed" answer at once: after a raise, problem.status and the values are the last solve's.
+            return solver_exception(self.method, "problem.solve", exc, (cp.error.SolverError,))
         status = str(self._prob.status)
         if status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
             return RawAnswer(status, status)

@@ -7,6 +7,14 @@ equality rows ``G z - t d_hat = c``; the objective is ``min -t``.  Only the
 (``Highs.changeCoeff``).  The answer carries HiGHS's row duals
 (``HighsSolution.row_dual``), which the common path checks as the optimality
 certificate (any sign convention is accepted there).
+
+Failures: ``passModel`` returning ``kError`` (or raising: see
+:class:`~alloc.rays.lp._common.LPRayBackend`) is a model-level failure,
+:class:`~alloc.errors.SolverFailedError`.  Per direction,
+``changeCoeff`` or ``run`` returning ``kError``, or highspy raising a
+``RuntimeError``/``ValueError`` (a C++ exception), gives that direction the
+status ``"failed"``; other exceptions are mapped by
+:func:`~alloc.rays.lp._common.solver_exception`.
 """
 
 from __future__ import annotations
@@ -22,6 +30,8 @@ from ._common import (
     RawAnswer,
     ScaledRayLP,
     quiet_highs,
+    solver_exception,
+    solver_failed,
 )
 
 __all__ = ["HighsRaySolver"]
@@ -49,6 +59,8 @@ class HighsRaySolver(LPRayBackend):
     ------
     SolverUnavailableError
         If highspy is not installed.
+    SolverFailedError
+        If highspy rejects the model (``passModel`` returns ``kError``).
     """
 
     method = "lp:highs"
@@ -80,9 +92,13 @@ class HighsRaySolver(LPRayBackend):
         lp.a_matrix_.start_ = start
         lp.a_matrix_.index_ = row_i.astype(np.int32)
         lp.a_matrix_.value_ = p.G[row_i, col_j].copy()
-        status = h.passModel(lp)
+        status = h.passModel(lp)  # an exception here becomes SolverFailedError in LPRayBackend.__init__
         if status == highspy.HighsStatus.kError:
-            raise RuntimeError(f"highspy rejected the ray LP model: {h.modelStatusToString(h.getModelStatus())}")
+            raise solver_failed(
+                self.method,
+                f"highspy rejected the ray LP model ({k} rows, {m + 1} columns): passModel returned kError "
+                "(HiGHS's own log is off)",
+            )
 
         self._h = h
         self._k = k
@@ -94,20 +110,28 @@ class HighsRaySolver(LPRayBackend):
         h = self._h
         m = self._m
         change = h.changeCoeff
-        for i, value in enumerate((-d_hat).tolist()):
-            change(i, m, value)
-        if not self.warm_start:
-            h.clearSolver()
-        run_status = h.run()
-        model_status = h.getModelStatus()
+        error = self._error
+        try:
+            for i, value in enumerate((-d_hat).tolist()):
+                if change(i, m, value) == error:
+                    return RawAnswer("change_error", f"{self.method}: HiGHS changeCoeff({i}, {m}) returned kError")
+            if not self.warm_start:
+                h.clearSolver()
+            run_status = h.run()
+            model_status = h.getModelStatus()
+        except BaseException as exc:
+            return solver_exception(self.method, "HiGHS run", exc)
         known = self._names.get(model_status)
         if known is None:
             known = self._names[model_status] = (model_status.name, h.modelStatusToString(model_status))
         name, message = known
-        if run_status == self._error:
-            return RawAnswer("run_error", f"HiGHS run returned an error (model status {message})")
+        if run_status == error:
+            return RawAnswer("run_error", f"{self.method}: HiGHS run returned kError (model status {message})")
         if name == "kOptimal":
-            sol = h.getSolution()
+            try:
+                sol = h.getSolution()
+            except BaseException as exc:
+                return solver_exception(self.method, "HiGHS getSolution", exc)
             x = np.array(sol.col_value)
             return RawAnswer(name, message, x[:m], float(x[m]), np.array(sol.row_dual))
         return RawAnswer(name, message)

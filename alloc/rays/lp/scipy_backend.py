@@ -6,6 +6,12 @@ objective ``(0, ..., 0, -1)``, ``A_eq = [G, -d_hat]``, ``b_eq = c`` and bounds
 ``-1 <= z <= 1``, ``t >= 0``.  The optimality certificate is
 ``res.eqlin.marginals`` (HiGHS's row duals as linprog reports them, any sign).
 ``warm_start`` has no effect.
+
+Failures: ``linprog`` raising ``ValueError`` or ``RuntimeError`` (or returning a
+status other than 0, 2, 3, e.g. 4 "numerical difficulties") gives that
+direction the status ``"failed"``; another exception (``TypeError`` from an
+incompatible scipy, ...) raises :class:`~alloc.errors.SolverFailedError`
+(:func:`~alloc.rays.lp._common.solver_exception`).
 """
 
 from __future__ import annotations
@@ -15,7 +21,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from ._common import HIGHS_FEASIBILITY_TOL, LPRayBackend, RawAnswer, ScaledRayLP
+from ._common import HIGHS_FEASIBILITY_TOL, LPRayBackend, RawAnswer, ScaledRayLP, solver_exception
 
 __all__ = ["ScipyRaySolver"]
 
@@ -67,8 +73,8 @@ class ScipyRaySolver(LPRayBackend):
             res = self._linprog(
                 self._cost, A_eq=A_eq, b_eq=self._b_eq, bounds=self._bounds, method="highs", options=self._options
             )
-        except (ValueError, RuntimeError) as exc:
-            return RawAnswer("error", f"linprog raised {type(exc).__name__}: {exc}")
+        except BaseException as exc:
+            return solver_exception(self.method, "linprog", exc)
         if res.x is None:
             return RawAnswer(int(res.status), str(res.message))
         x = np.asarray(res.x)
