@@ -24,9 +24,11 @@ from ..geometry import zonotope as zt
 from ..geometry.ams import AttainableMomentSet
 from ..rays import hrep_scale, lp
 
-__all__ = ["ALLOCATION_METHODS", "AllocationResult", "direct_allocation"]
+__all__ = ["ALLOCATION_METHODS", "AllocationResult", "direct_allocation", "resolve_allocation_method"]
 
-ALLOCATION_METHODS: tuple[str, ...] = ("geometric",) + lp.LP_METHODS
+#: ``"auto"`` (the default: ``"geometric"`` when the set's facets were built, else ``"lp:highs"``), the closed form
+#: and every LP method.
+ALLOCATION_METHODS: tuple[str, ...] = ("auto", "geometric") + lp.LP_METHODS
 
 
 @dataclass(frozen=True)
@@ -132,7 +134,14 @@ def _linear_program(
 ALLOCATION_CHUNK = 65_536
 
 
-def direct_allocation(ams: AttainableMomentSet, demands: object, *, method: str = "geometric") -> AllocationResult:
+def resolve_allocation_method(ams: AttainableMomentSet, method: str) -> str:
+    """The method that runs: ``method``, or for ``"auto"`` ``"geometric"`` when the set's facets exist, else ``"lp:highs"``."""
+    if method == "auto":
+        return "geometric" if ams.facets_available else "lp:highs"
+    return method
+
+
+def direct_allocation(ams: AttainableMomentSet, demands: object, *, method: str = "auto") -> AllocationResult:
     """Direct allocation of each demand, relative to ``ams.origin``.
 
     Parameters
@@ -142,10 +151,12 @@ def direct_allocation(ams: AttainableMomentSet, demands: object, *, method: str 
         Demanded moments relative to the origin (e.g. deviations from hover).
         A zero row demands the origin itself.
     method : str
-        ``"geometric"`` (default): the bounding facet of each ray gives the
-        commands in closed form; effectors outside the facet's generator
-        subset sit at the limit given by ``sign(n . g_j)``, the others are
-        solved for.  Or any LP method of :data:`alloc.rays.ALL_METHODS`.
+        ``"auto"`` (default): ``"geometric"`` when the set's facets were built
+        (:attr:`AttainableMomentSet.facets_available`), else ``"lp:highs"``.
+        ``"geometric"``: the bounding facet of each ray gives the commands in
+        closed form; effectors outside the facet's generator subset sit at the
+        limit given by ``sign(n . g_j)``, the others are solved for.  Or any LP
+        method of :data:`alloc.rays.ALL_METHODS`.
 
     Returns
     -------
@@ -157,6 +168,7 @@ def direct_allocation(ams: AttainableMomentSet, demands: object, *, method: str 
         raise UnknownMethodError(
             f"unknown allocation method {method!r}; expected one of: {', '.join(ALLOCATION_METHODS)}"
         )
+    method = resolve_allocation_method(ams, method)
     d = as_points(demands, ams.k, "demands")
     n = d.shape[0]
     if n > ALLOCATION_CHUNK:  # bounded memory: the per-demand work arrays are (chunk x facets)

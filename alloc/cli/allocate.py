@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..allocation.direct import ALLOCATION_METHODS
 from ._common import check_rows_output, load_set_arg, rows_output, set_file_field
 
 __all__ = ["CONVENTION", "NOTES", "add_parser", "run"]
@@ -40,7 +41,8 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     a.add_argument("--set", required=True, metavar="NAME_OR_FILE", help="built-in set name (alloc sets) or JSON set file")
     a.add_argument("--demands", type=Path, required=True, metavar="FILE",
                    help=".json, .csv or .npy with one demand per row, relative to the set's origin")
-    a.add_argument("--method", default="geometric", metavar="M", help="'geometric' (default) or an LP method")
+    a.add_argument("--method", default="auto", choices=ALLOCATION_METHODS, metavar="M",
+                   help="'auto' (default: 'geometric' when the set's facets fit in memory, else 'lp:highs'), 'geometric' or an LP method")
     a.add_argument("--out", type=Path, metavar="FILE", help="write .json or .csv (by its ending); default: JSON to stdout")
     return a
 
@@ -60,6 +62,7 @@ def run(args: argparse.Namespace) -> int:
         :func:`alloc.cli.main` turns into status 2.
     """
     from ..allocation import direct_allocation
+    from ..allocation.direct import resolve_allocation_method
     from ..runtime.files import load_rows
 
     check_rows_output(args.out, "json")
@@ -74,7 +77,7 @@ def run(args: argparse.Namespace) -> int:
         {"u": res.u, "scale": scale, "achieved": res.achieved, "status": res.outcome, "residual": res.residual,
          "demand": ams.origin + demands},
         "json",
-        extra={"set": str(args.set), "method": args.method, "origin": ams.origin, "convention": CONVENTION,
+        extra={"set": str(args.set), "method": resolve_allocation_method(ams, args.method), "origin": ams.origin, "convention": CONVENTION,
                "units": units if isinstance(units, dict) else "the set file's own units (it states none)", "notes": NOTES},
     )
     return 0

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ..rays import ALL_METHODS
+from ..rays import ALL_METHODS, AUTO_METHOD
 from ._common import check_rows_output, load_set_arg, rows_output
 
 __all__ = ["CONVENTION", "add_parser", "run"]
@@ -20,7 +20,8 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     s = sub.add_parser("scale", help="boundary scale λ of your own directions", description="λ(d) for each direction in a file.")
     s.add_argument("--set", required=True, metavar="NAME_OR_FILE", help="built-in set name (alloc sets) or JSON set file")
     s.add_argument("--directions", type=Path, required=True, metavar="FILE", help=".json, .csv or .npy with one direction per row")
-    s.add_argument("--method", default="hrep", choices=ALL_METHODS, metavar="M", help="ray method (default hrep)")
+    s.add_argument("--method", default=AUTO_METHOD, choices=(AUTO_METHOD,) + ALL_METHODS, metavar="M",
+                   help="ray method (default auto: hrep when the set's facets fit in memory, else lp:highs)")
     s.add_argument("--out", type=Path, metavar="FILE", help="write .json or .csv (by its ending); default: CSV to stdout")
     return s
 
@@ -39,13 +40,14 @@ def run(args: argparse.Namespace) -> int:
         0 on success; bad input raises :class:`~alloc.errors.AllocError`, which
         :func:`alloc.cli.main` turns into status 2.
     """
-    from ..rays import solve_rays
+    from ..rays import resolve_method, solve_rays
     from ..runtime.files import load_rows
 
     check_rows_output(args.out, "csv")  # a bad --out is refused before any work
     ams, _ = load_set_arg(args.set)
     d = load_rows(args.directions, what="directions", key="directions")
     res = solve_rays(ams, d, method=args.method)
+    method = resolve_method(ams, args.method)
     rows_output(args.out, {"scale": res.scale, "status": res.status}, "csv",
-                extra={"set": str(args.set), "method": args.method, "convention": CONVENTION})
+                extra={"set": str(args.set), "method": method, "convention": CONVENTION})
     return 0

@@ -9,13 +9,16 @@ methods live in :mod:`alloc.rays.geometric`, the LP backends in
 
 from .solve import (
     ALL_METHODS,
+    AUTO_METHOD,
     GEOMETRIC_METHODS,
     RayResult,
     available_methods,
     boundary_scale,
     check_method,
     hrep_scale,
+    resolve_method,
     solve_rays,
 )
 
-__all__ = ["ALL_METHODS", "GEOMETRIC_METHODS", "RayResult", "available_methods", "boundary_scale", "check_method", "hrep_scale", "solve_rays"]
+__all__ = ["ALL_METHODS", "AUTO_METHOD", "GEOMETRIC_METHODS", "RayResult", "available_methods", "boundary_scale", "check_method",
+           "hrep_scale", "resolve_method", "solve_rays"]

@@ -87,9 +87,29 @@ def test_hover_point_of_one_sided_rotors():
     assert_allclose(res.achieved[1], [2.0, 2.0, 0.0], atol=1e-14)
 
 
+def test_auto_is_geometric_where_the_facets_exist_and_lp_where_they_do_not(monkeypatch):
+    """method='auto' (the default) gives the closed form's answer on a set with facets, and the LP's on one whose
+    facets are over the memory limit (where 'geometric' is refused)."""
+    from alloc.allocation.direct import resolve_allocation_method
+    from alloc.errors import SetTooLargeError
+
+    ams = random_set(3, 6, seed=4)
+    demands = np.random.default_rng(1).normal(size=(20, 3)) * ams.size
+    assert resolve_allocation_method(ams, "auto") == "geometric"
+    auto, geo = direct_allocation(ams, demands), direct_allocation(ams, demands, method="geometric")
+    assert_allclose(auto.scale, geo.scale, rtol=0, atol=0)
+    monkeypatch.setenv("ALLOC_FACET_MEMORY_LIMIT", "1")
+    big = AttainableMomentSet(ams.B, ams.u_min, ams.u_max, origin=ams.origin)
+    assert not big.facets_available and resolve_allocation_method(big, "auto") == "lp:highs"
+    with pytest.raises(SetTooLargeError):
+        direct_allocation(big, demands, method="geometric")
+    lp = direct_allocation(big, demands)
+    assert_allclose(lp.scale, geo.scale, rtol=1e-9)
+
+
 def test_allocation_errors():
     ams = random_set(3, 4, seed=0)
-    with pytest.raises(UnknownMethodError, match=r"unknown allocation method 'pinv'; expected one of: geometric, lp:highs"):
+    with pytest.raises(UnknownMethodError, match=r"unknown allocation method 'pinv'; expected one of: auto, geometric, lp:highs"):
         direct_allocation(ams, [1.0, 0, 0], method="pinv")
     with pytest.raises(ShapeError, match=r"demands must have shape \(n, 3\)"):
         direct_allocation(ams, [1.0, 0])

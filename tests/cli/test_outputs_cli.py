@@ -258,3 +258,24 @@ def test_running_out_of_memory_is_one_line_and_status_2(tmp_path, capsys, monkey
     assert main(["verify", "--out", str(tmp_path / "v")]) == 2
     err = capsys.readouterr().err
     assert err.startswith("alloc: error: the run needs more memory") and err.count("\n") == 1
+
+
+@pytest.mark.parametrize("command, key, runs", [("scale", "directions", "hrep"), ("allocate", "demands", "geometric")])
+def test_method_auto_is_the_default_and_the_output_names_what_ran(command, key, runs, tmp_path, monkeypatch):
+    """``--method auto`` exists where the API has it and is the default: the closed form where the set's facets fit
+    in memory, ``lp:highs`` where they do not (ALLOC_FACET_MEMORY_LIMIT); the JSON names the method that ran."""
+    rows = tmp_path / "rows.json"
+    rows.write_text(json.dumps({key: [[0.1, 0.2, 0.3], [0.0, 0.0, 1.0]]}))
+    outs = {}
+    for name, argv in (("default", []), ("auto", ["--method", "auto"]), ("explicit", ["--method", runs])):
+        out = tmp_path / f"{name}.json"
+        assert main([command, "--set", "rotor8", f"--{key}", str(rows), "--out", str(out), *argv]) == 0
+        outs[name] = json.loads(out.read_text())
+    assert outs["default"]["method"] == outs["auto"]["method"] == runs
+    assert outs["default"]["scale"] == outs["explicit"]["scale"]
+    monkeypatch.setenv("ALLOC_FACET_MEMORY_LIMIT", "1")
+    out = tmp_path / "lp.json"
+    assert main([command, "--set", "rotor8", f"--{key}", str(rows), "--out", str(out)]) == 0
+    lp = json.loads(out.read_text())
+    assert lp["method"] == "lp:highs"
+    assert_allclose(np.array(lp["scale"], float), np.array(outs["default"]["scale"], float), rtol=1e-9)
