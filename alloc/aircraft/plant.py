@@ -15,12 +15,13 @@ from __future__ import annotations
 
 import math
 import os
+from pathlib import Path
 from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
 
-from ..errors import DataFileError
+from ..errors import DataFileError, InputError
 from ..runtime.data import builtin_plants, plant_path
 from .frames import cross_rows
 
@@ -35,6 +36,7 @@ __all__ = [
     "plant_path",
     "builtin_plants",
     "inertia_tensor",
+    "plant_file_text",
 ]
 
 
@@ -207,6 +209,9 @@ class Plant:
         Uncertain parameters (``[uncertainty]`` of the file): name to
         ``{"distribution": "uniform", "low", "high"}`` or ``{"distribution":
         "normal", "mean", "std"}`` (arrays); empty for a sample-free plant.
+    source_sha256 : str
+        SHA-256 (hex) of the bytes of the file it was read from ("" for a
+        plant made in code).
     """
 
     name: str
@@ -223,6 +228,7 @@ class Plant:
     aero: Aero | None
     source: str = ""
     uncertainty: dict = field(default_factory=dict)
+    source_sha256: str = ""
 
     @property
     def n_rotors(self) -> int:
@@ -237,6 +243,53 @@ class Plant:
     def tilts_rad(self) -> np.ndarray:
         """The file's preliminary tilt of each rotor [rad], shape (n_rotors,)."""
         return np.array([r.tilt_rad for r in self.rotors])
+
+    @property
+    def tilt_signs(self) -> np.ndarray:
+        """The sign pattern of the tilts: ``sign(tilt)`` per rotor, a zero tilt counting as +1, shape (n_rotors,).
+
+        The one rule of alloc for a single tilt angle φ: rotor i gets ``tilt_signs[i] * φ`` (``--tilt-deg PHI``, the
+        single-variable design).
+        """
+        signs = np.sign(self.tilts_rad)
+        signs[signs == 0] = 1.0
+        return signs
+
+    def tilts_from_deg(self, values: object) -> np.ndarray:
+        """Rotor tilts [rad] from one angle or one per rotor [deg].
+
+        Parameters
+        ----------
+        values : float or sequence of float
+            One angle φ: rotor i gets ``tilt_signs[i] * φ`` (the file's sign
+            pattern, zero tilts counting as +1).  ``n_rotors`` angles: the
+            signed tilt of each rotor, in rotor order, as a design reports them.
+
+        Returns
+        -------
+        ndarray, shape (n_rotors,)
+
+        Raises
+        ------
+        InputError
+            Another number of angles, or a non-finite one.
+        """
+        arr = np.atleast_1d(np.asarray(values, dtype=float))
+        if arr.ndim != 1 or arr.size not in (1, self.n_rotors):
+            raise InputError(f"tilts: expected one angle or {self.n_rotors} (one per rotor of {self.name}); got {arr.size}")
+        if not np.all(np.isfinite(arr)):
+            raise InputError(f"tilts: every angle must be finite; got {arr.tolist()}")
+        return np.radians(arr[0]) * self.tilt_signs if arr.size == 1 else np.radians(arr)
+
+    def with_tilts(self, tilts_rad: object) -> Plant:
+        """This plant with other rotor tilts [rad] (shape (n_rotors,)); everything else, source and hash included, kept."""
+        import dataclasses
+
+        t = np.asarray(tilts_rad, dtype=float)
+        if t.shape != (self.n_rotors,) or not np.all(np.isfinite(t)):
+            raise InputError(f"tilts_rad must be {self.n_rotors} finite angles; got shape {t.shape}")
+        rotors = tuple(dataclasses.replace(r, tilt_rad=float(a)) for r, a in zip(self.rotors, t))
+        return dataclasses.replace(self, rotors=rotors)
 
     @property
     def thrust_per_u(self) -> float:
@@ -407,9 +460,9 @@ def load_plant(name_or_path: str | os.PathLike[str]) -> Plant:
     """
     path = plant_path(name_or_path)
     source = str(path)
-    from ..runtime.files import read_toml
+    from ..runtime.files import read_toml_with_sha256
 
-    raw = read_toml(path, "plant")
+    raw, sha256 = read_toml_with_sha256(path, "plant")
     top = _Reader(raw, "", source)
     name = top.get("name")
     if not isinstance(name, str) or not name:
@@ -479,7 +532,7 @@ def load_plant(name_or_path: str | os.PathLike[str]) -> Plant:
     uncertainty = _uncertainty(top.sub("uncertainty", required=False))
     top.finish()
     return Plant(
-        name, mass_kg, g, rho, inertia, diameter, c_t, c_n, w_min, w_max, tuple(rotors), aero, source, uncertainty
+        name, mass_kg, g, rho, inertia, diameter, c_t, c_n, w_min, w_max, tuple(rotors), aero, source, uncertainty, sha256
     )
 
 
@@ -522,3 +575,78 @@ def _uncertainty(r: _Reader | None) -> dict[str, dict[str, object]]:
             raise entry.error("distribution", f"must be 'uniform' or 'normal'; got {dist!r}")
         entry.finish()
     return out
+
+
+def plant_file_text(plant: Plant, tilts_rad: object, *, name: str, comment: str) -> str:
+    """The text of a plant file: the plant's own file with other rotor tilts and another name, nothing else changed.
+
+    Every ``tilt_deg`` line of the ``[[rotors]]`` tables (in rotor order) is
+    rewritten with the new angle in degrees (``repr``, so it reads back
+    exactly); ``name`` is replaced; ``comment`` (lines, each prefixed with
+    ``# ``) goes first.  The result is read back and checked: the same plant
+    but for the name and the tilts.
+
+    Parameters
+    ----------
+    plant : Plant
+        Read from a file (``plant.source``).
+    tilts_rad : array_like, shape (n_rotors,)
+        The new tilts [rad].
+    name : str
+        The new plant's name.
+    comment : str
+        Where the design came from (one or more lines).
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    InputError
+        A plant made in code (no file), tilts of the wrong length, or a
+        source file without a top-level ``name`` or with another number of
+        ``[[rotors]]`` tables (a table's own ``tilt_deg`` line, with its
+        comment, is replaced by the new one right after the table's header).
+    DataFileError
+        The source file cannot be read.
+    """
+    import re
+    import tomllib
+
+    tilts = np.asarray(tilts_rad, dtype=float)
+    if tilts.shape != (plant.n_rotors,) or not np.all(np.isfinite(tilts)):
+        raise InputError(f"tilts_rad must be {plant.n_rotors} finite angles; got shape {tilts.shape}")
+    if not plant.source:
+        raise InputError(f"plant {plant.name!r} was made in code: there is no file to write a design from")
+    if not isinstance(name, str) or not re.fullmatch(r"[A-Za-z0-9_.+-]+", name):
+        raise InputError(f"name must be letters, digits and _.+- ; got {name!r}")
+    try:
+        lines = Path(plant.source).read_text(encoding="utf-8").splitlines()
+    except OSError as exc:
+        raise DataFileError(f"plant file {plant.source!r} cannot be read: {exc.strerror or exc}") from None
+    out, rotor, in_rotor, named, top = [], -1, False, False, True
+    for line in lines:
+        if re.match(r"\s*\[", line):
+            top = False
+            in_rotor = line.split("#")[0].strip() == "[[rotors]]"
+            rotor += in_rotor
+            out.append(line)
+            if in_rotor and rotor < plant.n_rotors:  # the new tilt first; the table's own tilt_deg line is dropped
+                out.append(f"tilt_deg = {float(np.degrees(tilts[rotor]))!r}")
+            continue
+        if in_rotor and re.match(r"\s*tilt_deg\s*=", line):
+            continue
+        if top and not named and re.match(r"\s*name\s*=", line):
+            line, named = 'name = "' + name + '"', True
+        out.append(line)
+    if rotor + 1 != plant.n_rotors or not named:
+        raise InputError(f"plant file {plant.source!r}: expected a top-level name and {plant.n_rotors} [[rotors]] tables; "
+                         f"found {rotor + 1} tables" + ("" if named else " and no name"))
+    text = "\n".join(["# " + c for c in comment.splitlines()] + out) + "\n"
+    raw = tomllib.loads(text)
+    got = [math.radians(r["tilt_deg"]) for r in raw["rotors"]]
+    # degrees by repr read back to within an ulp of the radians (the conversion rounds once each way)
+    if raw["name"] != name or not np.allclose(got, tilts, rtol=4 * np.finfo(float).eps, atol=1e-300):
+        raise InputError(f"plant file {plant.source!r}: the rewritten file does not read back with the new tilts")
+    return text

@@ -26,8 +26,61 @@ class Parser(argparse.ArgumentParser):
         self.exit(2, f"alloc: error: {message} (see '{self.prog} --help')\n")
 
 
-def plant_arg(p: argparse.ArgumentParser) -> None:
+def plant_arg(p: argparse.ArgumentParser, *, tilt_help: str | None = "the rotor tilts analysed") -> None:
+    """``--plant`` and, unless ``tilt_help`` is None, ``--tilt-deg`` (one angle with the file's sign pattern, or one
+    signed angle per rotor)."""
     p.add_argument("--plant", default=DEFAULT_PLANT, metavar="NAME", help=f"plant file or built-in plant (default {DEFAULT_PLANT})")
+    if tilt_help is None:
+        return
+    p.add_argument("--tilt-deg", type=finite_float, nargs="+", metavar="DEG",
+                   help=f"{tilt_help}: one angle PHI (rotor i gets sign_i * PHI, sign_i the sign of the file's tilt, a zero "
+                   "tilt counting as +1) or one signed angle per rotor in rotor order, as alloc optimize reports a design "
+                   "(default: the file's tilts)")
+
+
+def load_plant_arg(args: argparse.Namespace):
+    """The plant of ``--plant`` with the tilts of ``--tilt-deg`` applied (:meth:`Plant.tilts_from_deg`)."""
+    from ..aircraft import load_plant
+
+    plant = load_plant(args.plant)
+    if getattr(args, "tilt_deg", None) is not None:
+        try:
+            plant = plant.with_tilts(plant.tilts_from_deg(args.tilt_deg))
+        except AllocError as exc:
+            raise type(exc)(f"--tilt-deg: {exc}") from None
+    return plant
+
+
+def plant_label(plant) -> str:
+    """The plant's name, and its file's name when it is not the built-in plant of that name (titles, printed lines)."""
+    if plant_record(plant)["builtin"]:
+        return plant.name
+    return f"{plant.name} ({Path(plant.source).name})" if plant.source else f"{plant.name} (made in code)"
+
+
+def tilts_text(plant) -> str:
+    """The tilts of a plant as printed: ``tilts +5 -5 ... deg``."""
+    return "tilts " + " ".join(f"{v:+.4g}" for v in np.degrees(plant.tilts_rad)) + " deg"
+
+
+def plant_record(plant) -> dict[str, object]:
+    """Which plant ran, for every output: name, file (built-in or path), the file's SHA-256 and the tilts in effect."""
+    from ..runtime.data import builtin_plants, data_folder
+
+    source = Path(plant.source) if plant.source else None
+    builtin = None
+    if source is not None and plant.name in builtin_plants():
+        try:
+            builtin = plant.name if source.resolve() == (data_folder() / "plants" / f"{plant.name}.toml").resolve() else None
+        except OSError:
+            builtin = None
+    return {
+        "name": plant.name,
+        "builtin": builtin,
+        "file": None if source is None else str(source),
+        "file_sha256": plant.source_sha256 or None,
+        "tilts_deg": [float(v) for v in np.degrees(plant.tilts_rad)],
+    }
 
 
 def requirements_arg(p: argparse.ArgumentParser, default: str = "the paper's, four channels") -> None:

@@ -20,7 +20,7 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
         help="build the full-envelope coefficient table of a plant from its component model",
         description="Evaluate the component build-up model on the (alpha, beta) grid and write <plant>.csv and <plant>.json.",
     )
-    plant_arg(build)
+    plant_arg(build, tilt_help=None)  # the aerodynamic tables do not depend on the rotors
     build.add_argument("--step-deg", type=float, metavar="DEG", help="grid step in alpha and beta (default 2.5)")
     build.add_argument("--out", type=Path, default=Path("data/aero"), metavar="DIR", help="output folder (default data/aero)")
     return aero

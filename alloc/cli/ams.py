@@ -10,10 +10,13 @@ import numpy as np
 from ._common import (
     ROTOR_INPUT_UNIT,
     dumps,
-    finite_float,
+    load_plant_arg,
     output_file,
     plant_arg,
+    plant_label,
+    plant_record,
     table_text,
+    tilts_text,
     units_field,
 )
 
@@ -24,7 +27,6 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """Add ``alloc ams`` and its options to the command's sub-parsers."""
     am = sub.add_parser("ams", help="attainable moment set of a plant's rotors at hover", description="B, facets and the extent of the hover AMS along each channel.")
     plant_arg(am)
-    am.add_argument("--tilt-deg", type=finite_float, metavar="PHI", help="tilt magnitude applied with the file's sign pattern (default: the file's tilts)")
     am.add_argument("--channels", nargs="+", default=["n_z", "p_dot", "q_dot", "r_dot"], metavar="C", help="channels (default all four)")
     am.add_argument("--out", type=Path, metavar="FILE",
                     help="also write the set as a JSON set file (for alloc verify --set): B per u = omega^2 [rad^2/s^2], "
@@ -46,22 +48,19 @@ def run(args: argparse.Namespace) -> int:
         0 on success; bad input raises :class:`~alloc.errors.AllocError`, which
         :func:`alloc.cli.main` turns into status 2.
     """
-    from ..aircraft import effectiveness_matrix, hover_ams, load_plant
+    from ..aircraft import effectiveness_matrix, hover_ams
     from ..aircraft.channels import check_channels
     from ..rays import boundary_scale
 
     writer = None if args.out is None else output_file(args.out)  # a bad --out is refused before the table
-    plant = load_plant(args.plant)
+    plant = load_plant_arg(args)
     channels = check_channels(args.channels)
-    tilts = None
-    if args.tilt_deg is not None:
-        tilts = np.sign(plant.tilts_rad) * np.radians(args.tilt_deg)
-    ams = hover_ams(plant, tilts, channels)
-    B = effectiveness_matrix(plant, tilts, channels)
+    ams = hover_ams(plant, None, channels)
+    B = effectiveness_matrix(plant, None, channels)
     eye = np.eye(len(channels))
     up, down = boundary_scale(ams, eye), boundary_scale(ams, -eye)
-    tilt_text = "file's tilts" if tilts is None else f"tilt {args.tilt_deg:g} deg with the file's sign pattern"
-    print(f"plant {plant.name}, {tilt_text}: {ams.n_facets} facets, volume {ams.volume:.6g}")
+    tilt_text = ("the file's " if args.tilt_deg is None else "") + tilts_text(plant)
+    print(f"plant {plant_label(plant)}, {tilt_text}: {ams.n_facets} facets, volume {ams.volume:.6g}")
     print("B per unit omega_max^2 (rows: " + ", ".join(channels) + "):")
     print(np.array2string(B * plant.omega_max_rad_s**2, precision=5, suppress_small=True, max_line_width=160))
     rows = [[c, f"{-down[i]:+.6g}", f"{up[i]:+.6g}"] for i, c in enumerate(channels)]
@@ -76,7 +75,7 @@ def run(args: argparse.Namespace) -> int:
                        f"[omega_min^2, omega_max^2] rad^2/s^2, origin at hover; made by alloc ams")
         with writer:
             writer.write_text(args.out.name, dumps({"description": description} | ams.to_dict() | {
-                "channels": list(channels), "plant": plant.name,
+                "channels": list(channels), "plant": plant_record(plant),
                 "units": units_field(channels, u=ROTOR_INPUT_UNIT, note="B maps u to the channels; origin and every moment absolute")}))
         print(f"wrote {args.out}")
     return 0

@@ -13,8 +13,11 @@ from ._common import (
     REPORT_UNITS_NOTE,
     executor_args,
     finite_float,
+    load_plant_arg,
     output_args,
     plant_arg,
+    plant_label,
+    plant_record,
     report_json,
     requirements_arg,
     requirements_from_args,
@@ -22,6 +25,7 @@ from ._common import (
     stage,
     sweep_executor,
     table_text,
+    tilts_text,
     units_field,
     written_lines,
 )
@@ -43,7 +47,6 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     plant_arg(fl)
     requirements_arg(fl)
     fl.add_argument("--order", type=int, choices=(1, 2), default=1, help="1: single failures; 2: single and double")
-    fl.add_argument("--tilt-deg", type=finite_float, metavar="PHI", help="tilt magnitude with the file's sign pattern (default: the file's tilts)")
     executor_args(fl, default="serial", what="the cases",
                   note=": a case takes milliseconds, less than starting a pool; measured here, 36 cases (--order 2) 1.7 s "
                   "serially against 3.3 s on a 2-worker pool")
@@ -65,25 +68,24 @@ def run(args: argparse.Namespace) -> int:
         0 on success; bad input raises :class:`~alloc.errors.AllocError`, which
         :func:`alloc.cli.main` turns into status 2.
     """
-    from ..aircraft import load_plant
     from ..controllability.failures import analyse_failures, failure_combinations
     from ..runtime.files import AtomicWriter
 
-    plant = load_plant(args.plant)
+    plant = load_plant_arg(args)
     req = requirements_from_args(args)
-    tilts = None if args.tilt_deg is None else np.sign(plant.tilts_rad) * np.radians(args.tilt_deg)
     writer = AtomicWriter(args.out)
     n_cases = len(failure_combinations(plant, args.order))
     with sweep_executor(args.executor, None, args.scheduler) as ex, \
             stage("failure cases", n_cases, unit="case", quiet=args.quiet) as done:
-        analysis = analyse_failures(plant, req, order=args.order, tilts=tilts, map=partial(ex.map, progress=done.update))
+        analysis = analyse_failures(plant, req, order=args.order, map=partial(ex.map, progress=done.update))
     nominal, cases, rows = analysis.nominal, analysis.cases, analysis.rows()
     with writer:  # commits on success, removes the staged files on any error
         writer.discard(*FIGURES)  # those not written below
         note = REPORT_UNITS_NOTE + ("; hover_violation and acai are distances in the space of these channels "
                                     "(unscaled, so in their mixed units)")
         writer.write_text("failures.json", report_json(analysis.to_dict() | {
-            "requirements": requirements_si(nominal.requirements), "units": units_field(nominal.channels, note=note)}))
+            "plant": plant_record(plant), "requirements": requirements_si(nominal.requirements),
+            "units": units_field(nominal.channels, note=note)}))
         buf = io.StringIO()
         csv.writer(buf, lineterminator="\n").writerows(analysis.csv_rows())
         writer.write_text("failures.csv", buf.getvalue())
@@ -91,12 +93,13 @@ def run(args: argparse.Namespace) -> int:
             from .. import plots
 
             plots.plot_failure_cases(rows, writer.path("failures.png"),
-                                     title=f"{plant.name}: rotor failures against the RMS ({', '.join(nominal.channels)}), worst first")
+                                     title=f"{plant_label(plant)}: rotor failures against the RMS ({', '.join(nominal.channels)}), worst first")
     if not args.quiet:
         table = [[r["case"], "yes" if r["hover_possible"] else f"LOST by {r['hover_violation']:.3g}",
                   "yes" if r["controllable"] else "no", f"{r['required_scale']:.3f}", f"{r['disturbance_scale']:.3f}", f"{r['acai']:+.4g}",
                   f"{r['mean_margin']:.3f}" if r["hover_possible"] else "-", f"{r['min_margin']:.3f}" if r["hover_possible"] else "-",
                   f"{r['failure_percent']:.2f} %"] for r in rows]
+        print(f"plant {plant_label(plant)}, {tilts_text(plant)}")
         print(f"plant {plant.name}, {len(cases)} failure cases (order {args.order}), {nominal.n_directions:,} directions, channels {', '.join(nominal.channels)}")
         print(table_text(table, ["case", "hover", "controllable (exact)", "required scale", "disturbance scale", "ACAI",
                                  "mean(m) grid", "min(m) grid", "failure grid"]))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -16,8 +17,11 @@ from ._common import (
     REPORT_UNITS_NOTE,
     above_one,
     executor_args,
+    load_plant_arg,
     output_args,
     plant_arg,
+    plant_label,
+    plant_record,
     report_json,
     requirements_arg,
     requirements_from_args,
@@ -38,6 +42,8 @@ __all__ = ["FIGURES", "add_parser", "report_text", "run"]
 
 #: The figures ``alloc optimize`` writes (removed from the output folder when a run does not write them).
 FIGURES: tuple[str, ...] = ("optimize_sweep.png", "optimize_sets.png", "optimize_cdf.png")
+#: The designs a study can report; each is written as ``design_<name>.toml`` (an earlier run's others are removed).
+DESIGN_NAMES: tuple[str, ...] = ("initial", "single", "multi")
 
 
 def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
@@ -48,7 +54,7 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
         description="Configuration optimization of the rotor tilts (Zhang et al. 2021): seeded differential evolution "
         "with a local polish under cond(S B) <= limit, and a dense sweep of the single angle.",
     )
-    plant_arg(o)
+    plant_arg(o, tilt_help="the initial design (the start, and the sign pattern of the searches)")
     requirements_arg(o, "the paper's")
     o.add_argument("--mode", choices=("single", "multi", "both"), default="both", help="parameterisation(s) to optimize (default both)")
     o.add_argument("--channels", nargs="+", default=["n_z", "p_dot", "r_dot"], metavar="C",
@@ -94,13 +100,12 @@ def run(args: argparse.Namespace) -> int:
     import sys
     import time
 
-    from ..aircraft import load_plant
     from ..aircraft.channels import CHANNELS, check_channels
     from ..controllability import design
     from ..controllability.requirements import DEFAULT_N_BETA
     from ..runtime.files import AtomicWriter
 
-    plant = load_plant(args.plant)
+    plant = load_plant_arg(args)
     channels = check_channels(args.channels)
     if args.rms_source == "projection":
         rms_channels = CHANNELS
@@ -125,10 +130,14 @@ def run(args: argparse.Namespace) -> int:
         study = design.design_study(problem, mode=args.mode, seed=args.seed, map=pool,
                                     stages=lambda desc, total, unit: stage(desc, total, unit=unit, quiet=args.quiet))
     seconds = {"rms": rms_seconds} | study.seconds
-    data = study.to_dict() | {"seconds": seconds, "requirements": requirements_si(req),
+    data = study.to_dict() | {"plant": plant_record(plant), "seconds": seconds, "requirements": requirements_si(req),
                               "units": units_field(problem.channels, note=REPORT_UNITS_NOTE)}
     with writer:  # commits on success, removes the staged files on any error
         writer.discard(*FIGURES)  # an earlier run's figures must not sit beside this run's report
+        files = design_files(plant, study, args)
+        writer.discard(*(f"design_{name}.toml" for name in DESIGN_NAMES if f"design_{name}.toml" not in files))
+        for name, text in files.items():
+            writer.write_text(name, text)
         writer.write_text("optimize.json", report_json(data))
         if not args.no_figures:
             _figures(problem, study, writer, args)
@@ -141,6 +150,28 @@ def run(args: argparse.Namespace) -> int:
             print(f"alloc optimize: {name}: {reason}", file=sys.stderr)
         return 1
     return 0
+
+
+def design_files(plant, study: DesignStudy, args: argparse.Namespace) -> dict[str, str]:
+    """Each reported design as a plant file ``design_<name>.toml`` that every command reads (``--plant FILE``).
+
+    The plant's own file with the design's tilts and the name ``<plant>_<design>``; a comment says where it came
+    from.  A plant made in code has no file to start from: then none is written.
+    """
+    from ..aircraft.plant import plant_file_text
+
+    if not plant.source:
+        return {}
+    record = plant_record(plant)
+    origin = record["builtin"] or record["file"]
+    out = {}
+    for name, tilts in study.designs.items():
+        pt = study.points[name]
+        comment = (f"{plant.name}_{name}: design {name!r} of alloc optimize (mode {args.mode}, seed {args.seed}; {' '.join(sys.argv[1:])})\n"
+                   f"from {origin} (sha256 {plant.source_sha256}); only name and the rotors' tilt_deg differ from that file\n"
+                   f"J = {pt.cost!r}, required scale {pt.required_scale!r}, cond(S B) {pt.condition_number_scaled!r}")
+        out[f"design_{name}.toml"] = plant_file_text(plant, tilts, name=f"{plant.name}_{name}", comment=comment)
+    return out
 
 
 def _figures(problem: DesignProblem, study: DesignStudy, writer: AtomicWriter, args: argparse.Namespace) -> None:
@@ -164,14 +195,14 @@ def _figures(problem: DesignProblem, study: DesignStudy, writer: AtomicWriter, a
     label = objective_definition(problem).split(", under")[0]
     plots.plot_design_sweep(study.sweep_deg, values, study.sweep_condition, problem.condition_limit, marks,
                             writer.path("optimize_sweep.png"),
-                            title=f"{plant.name}: objective and constraint against the single tilt angle",
+                            title=f"{plant_label(plant)}: objective and constraint against the single tilt angle",
                             **({"value_label": "required scale s (exact, maximised)", "value_symbol": "s", "log": False}
                                if by_scale else {"value_label": label}), condition_label=cond_label)
     src = "projection of the 4-D RMS" if problem.rms_source == "projection" else "3-channel RMS"
     plots.plot_design_sections(design_sections(problem, designs), writer.path("optimize_sets.png"),
-                               title=f"{plant.name}: RMS ({src}) and the AMS of each design ({', '.join(problem.channels)})")
+                               title=f"{plant_label(plant)}: RMS ({src}) and the AMS of each design ({', '.join(problem.channels)})")
     plots.plot_margin_cdf({name: problem.margin_factors(t) for name, t in designs.items()}, writer.path("optimize_cdf.png"),
-                          title=f"{plant.name}: margin factors of all {problem.directions.shape[0]:,} RMS vertices")
+                          title=f"{plant_label(plant)}: margin factors of all {problem.directions.shape[0]:,} RMS vertices")
 
 
 def report_text(study: DesignStudy) -> str:

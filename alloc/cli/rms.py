@@ -10,9 +10,12 @@ from functools import partial
 from ._common import (
     REPORT_UNITS_NOTE,
     executor_args,
+    load_plant_arg,
     metrics_row,
     output_args,
     plant_arg,
+    plant_label,
+    plant_record,
     report_json,
     requirements_arg,
     requirements_from_args,
@@ -20,6 +23,7 @@ from ._common import (
     stage,
     sweep_executor,
     table_text,
+    tilts_text,
     units_field,
     written_lines,
 )
@@ -68,7 +72,6 @@ def run(args: argparse.Namespace) -> int:
         0 on success; bad input raises :class:`~alloc.errors.AllocError`, which
         :func:`alloc.cli.main` turns into status 2.
     """
-    from ..aircraft import load_plant
     from ..controllability import rms
     from ..errors import InputError
     from ..controllability.paper import PAPER_TABLE_ATTITUDE, PAPER_TABLE_DIRECTIONS
@@ -77,7 +80,7 @@ def run(args: argparse.Namespace) -> int:
     if args.study is None and args.scheduler is not None:
         raise InputError("--scheduler applies to --study (its rows run on the executor); without --study alloc rms runs one "
                          "analysis here: drop --scheduler, or add --study directions|attitude")
-    plant = load_plant(args.plant)
+    plant = load_plant_arg(args)
     req = requirements_from_args(args)
     writer = AtomicWriter(args.out)
     header = ["resolution", "directions", "mean(m) grid", "min(m) grid", "failure grid"]
@@ -103,10 +106,10 @@ def run(args: argparse.Namespace) -> int:
             writer.write_text(f"rms_study_{args.study}.md", md)
             writer.write_text(f"rms_study_{args.study}.csv", buf.getvalue())
             writer.write_text(f"rms_study_{args.study}.json", report_json(
-                study.to_dict() | {"requirements": requirements_si(study.requirements), "units": units_field(req.channels, note=REPORT_UNITS_NOTE)}))
+                study.to_dict() | {"plant": plant_record(plant), "requirements": requirements_si(study.requirements), "units": units_field(req.channels, note=REPORT_UNITS_NOTE)}))
             writer.commit()
             if not args.quiet:
-                print(f"plant {plant.name}, {args.study} study, channels {', '.join(req.channels)}")
+                print(f"plant {plant_label(plant)}, {args.study} study, {tilts_text(plant)}, channels {', '.join(req.channels)}")
                 print(table_text(rows, full_header))
                 for line in written_lines(writer):
                     print(line)
@@ -116,7 +119,7 @@ def run(args: argparse.Namespace) -> int:
         failed_trims = res.failed_trims()
         writer.discard(*FIGURES)  # those not written below
         writer.write_text("rms.json", report_json(
-            res.to_dict() | {"requirements": requirements_si(res.requirements), "units": units_field(res.channels, note=REPORT_UNITS_NOTE)}))
+            res.to_dict() | {"plant": plant_record(plant), "requirements": requirements_si(res.requirements), "units": units_field(res.channels, note=REPORT_UNITS_NOTE)}))
         with open(writer.path("rms.npz"), "wb") as fh:
             res.to_npz(fh)
         if not args.no_figures:
@@ -125,7 +128,7 @@ def run(args: argparse.Namespace) -> int:
             plots.plot_rms_cross_sections(
                 rms.plane_sections(res),
                 writer.path("rms_sets.png"),
-                title=f"{plant.name}: RMS (disturbance + maneuver) and AMS in the channel-pair planes\n"
+                title=f"{plant_label(plant)}: RMS (disturbance + maneuver) and AMS in the channel-pair planes\n"
                 f"exact: {verdict_text(res)}; grid (eq. 31, {res.n_directions:,} directions): "
                 f"min(m) {res.min_margin:.3f}, failure {res.failure_percent:.2f} %",
                 channels=res.channels,
@@ -133,7 +136,7 @@ def run(args: argparse.Namespace) -> int:
                 worst_point=res.worst_direction.a_required * res.worst_direction.direction,
             )
     if not args.quiet:
-        print(f"plant {plant.name}, channels {', '.join(res.channels)}, {res.n_directions:,} {res.direction_kind} directions, "
+        print(f"plant {plant_label(plant)}, {tilts_text(plant)}, channels {', '.join(res.channels)}, {res.n_directions:,} {res.direction_kind} directions, "
               f"{res.disturbance.points.shape[0]:,} disturbance points, {len(failed_trims)} failed trims")
         print(table_text([metrics_row(" x ".join(map(str, req.beta_counts)) if res.direction_kind == "grid" else "uniform", res)], header))
         for line in verdict_lines(res):

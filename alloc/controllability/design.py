@@ -121,8 +121,7 @@ def single_variable(plant: Plant, bounds_deg: tuple[float, float] = (-10.0, 50.0
     TiltParameterisation
         One variable ``phi``, pattern shape (n_rotors, 1).
     """
-    signs = np.sign(plant.tilts_rad)
-    signs[signs == 0] = 1.0
+    signs = plant.tilt_signs  # the one sign rule: a zero tilt counts as +1
     return TiltParameterisation(signs[:, None], np.radians([bounds_deg[0]]), np.radians([bounds_deg[1]]), ("phi",))
 
 
@@ -141,8 +140,7 @@ def multi_variable(plant: Plant, bounds_deg: tuple[float, float] = (-10.0, 50.0)
     TiltParameterisation
         Variables ``phi1 ... phi<n_rotors>``, diagonal pattern shape (n_rotors, n_rotors).
     """
-    signs = np.sign(plant.tilts_rad)
-    signs[signs == 0] = 1.0
+    signs = plant.tilt_signs  # the one sign rule: a zero tilt counts as +1
     n = plant.n_rotors
     return TiltParameterisation(
         np.diag(signs), np.full(n, np.radians(bounds_deg[0])), np.full(n, np.radians(bounds_deg[1])), tuple(f"phi{i + 1}" for i in range(n))
@@ -168,8 +166,7 @@ def mirror_symmetric(plant: Plant, bounds_deg: tuple[float, float] = (-10.0, 50.
         One variable per pair (named ``"<rotor>/<partner>"``) or unpaired rotor;
         partners are found by hub position mirrored in y (within 1e-9 m).
     """
-    signs = np.sign(plant.tilts_rad)
-    signs[signs == 0] = 1.0
+    signs = plant.tilt_signs  # the one sign rule: a zero tilt counts as +1
     positions = np.array([r.position_m for r in plant.rotors])
     columns, names, used = [], [], set()
     for i in range(plant.n_rotors):

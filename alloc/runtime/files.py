@@ -58,6 +58,11 @@ def _json_int(text: str) -> int:
 
 
 def read_toml(path: Path, what: str) -> dict:
+    """Parse a TOML file, or raise :class:`DataFileError` naming ``what`` file it is (see :func:`read_toml_with_sha256`)."""
+    return read_toml_with_sha256(path, what)[0]
+
+
+def read_toml_with_sha256(path: Path, what: str) -> tuple[dict, str]:
     """Parse a TOML file, or raise :class:`DataFileError` naming ``what`` file it is.
 
     Parameters
@@ -71,16 +76,20 @@ def read_toml(path: Path, what: str) -> dict:
     -------
     dict
         The parsed tables.
+    str
+        The SHA-256 of the bytes parsed (hex), for provenance.
 
     Raises
     ------
     DataFileError
         A missing or unreadable file, or invalid TOML.
     """
+    import hashlib
     import tomllib
 
     try:
-        return tomllib.loads(path.read_text(encoding="utf-8"))
+        data = path.read_bytes()
+        return tomllib.loads(data.decode("utf-8")), hashlib.sha256(data).hexdigest()
     except FileNotFoundError:
         raise DataFileError(f"{what} file {str(path)!r} does not exist") from None
     except tomllib.TOMLDecodeError as exc:

@@ -47,7 +47,9 @@ def test_ams_command_extents_match_boundary_scale(tmp_path, capsys):
     assert_allclose(ams.B, expected.B, rtol=1e-15)
     r_max = boundary_scale(expected, [0.0, 0.0, 1.0])[0]
     assert f"{r_max:+.6g}" in text
-    assert isinstance(ams, AttainableMomentSet) and json.loads(out.read_text())["plant"] == "evtol8"
+    record = json.loads(out.read_text())["plant"]
+    assert isinstance(ams, AttainableMomentSet) and record["name"] == record["builtin"] == "evtol8"
+    assert record["tilts_deg"] == [20.0, -20.0, 20.0, -20.0, -20.0, 20.0, -20.0, 20.0]
 
 
 def test_aircraft_commands_reject_bad_input(capsys):
