@@ -38,7 +38,7 @@ if TYPE_CHECKING:
     from ..controllability.design import DesignProblem, DesignStudy
     from ..runtime.files import AtomicWriter
 
-__all__ = ["FIGURES", "add_parser", "report_text", "run"]
+__all__ = ["DESIGN_NAMES", "FIGURES", "add_parser", "design_files", "report_text", "run", "search_text"]
 
 #: The figures ``alloc optimize`` writes (removed from the output folder when a run does not write them).
 FIGURES: tuple[str, ...] = ("optimize_sweep.png", "optimize_sets.png", "optimize_cdf.png")
@@ -143,6 +143,7 @@ def run(args: argparse.Namespace) -> int:
             _figures(problem, study, writer, args)
     if not args.quiet:
         print(report_text(study))
+        print(search_text(study))
         print("seconds: " + ", ".join(f"{k} {v:.4g}" for k, v in seconds.items()))
         print("\n".join(written_lines(writer)))
     if not study.feasible:
@@ -203,6 +204,17 @@ def _figures(problem: DesignProblem, study: DesignStudy, writer: AtomicWriter, a
                                title=f"{plant_label(plant)}: RMS ({src}) and the AMS of each design ({', '.join(problem.channels)})")
     plots.plot_margin_cdf({name: problem.margin_factors(t) for name, t in designs.items()}, writer.path("optimize_cdf.png"),
                           title=f"{plant_label(plant)}: margin factors of all {problem.directions.shape[0]:,} RMS vertices")
+
+
+def search_text(study: DesignStudy) -> str:
+    """One line on each differential evolution: converged, or stopped at its generation cap (then its optimum is a
+    budget's best, and its last digits can change with the platform's rounding)."""
+    parts = []
+    for name, info in study.searches.items():
+        state = (f"converged after {info['generations']} of {info['max_generations']} generations" if info["converged"] else
+                 f"stopped at its cap of {info['max_generations']} generations (not converged)")
+        parts.append(f"{name} {state}, {info['evaluations']:,} evaluations" + ("; its start kept" if info["start_kept"] else ""))
+    return "searches (differential evolution): " + ("; ".join(parts) if parts else "none")
 
 
 def report_text(study: DesignStudy) -> str:

@@ -880,7 +880,7 @@ def _run_de(problem: DesignProblem, param: TiltParameterisation, bounds: optimiz
 
 def _optimize(
     problem: DesignProblem, param: TiltParameterisation, *, seed: int, x0: np.ndarray | None, maxiter: int, popsize: int,
-    map: MapLike | None = None, progress: Callable[[int], None] | None = None,
+    map: MapLike | None = None, progress: Callable[[int], None] | None = None, diagnostics: dict | None = None,
 ) -> np.ndarray:
     bounds = optimize.Bounds(param.lower_rad, param.upper_rad)
     with warnings.catch_warnings():
@@ -891,9 +891,17 @@ def _optimize(
         warnings.filterwarnings("ignore", message="Singular Jacobian matrix", category=UserWarning)
         res = _run_de(problem, param, bounds, seed=seed, x0=x0, maxiter=maxiter, popsize=popsize, map=map, progress=progress)
     x = np.clip(res.x, param.lower_rad, param.upper_rad)  # DE's polish may step a hair outside
+    kept_start = False
     if x0 is not None and problem.feasible(param.tilts(x0)):
         if not problem.feasible(param.tilts(x)) or problem.objective_value(param.tilts(x0)) < problem.objective_value(param.tilts(x)):
-            x = np.asarray(x0, float)
+            x, kept_start = np.asarray(x0, float), True
+    if diagnostics is not None:
+        capped = int(res.nit) >= maxiter
+        diagnostics.update({
+            "generations": int(res.nit), "max_generations": int(maxiter), "population": int(popsize * param.n_vars),
+            "evaluations": int(res.nfev), "converged": bool(res.success) and not capped,
+            "stopped_at_generation_cap": capped, "message": str(res.message), "start_kept": kept_start,
+        })
     return x
 
 
@@ -909,6 +917,7 @@ def optimize_single(
     param: TiltParameterisation | None = None,
     map: MapLike | None = None,
     progress: Callable[[int], None] | None = None,
+    diagnostics: dict | None = None,
 ) -> np.ndarray:
     """Seeded global optimum of the single-variable parameterisation (DE plus a local polish); the tilts [rad].
 
@@ -930,6 +939,11 @@ def optimize_single(
         Map-like callable for the populations (see above).
     progress : callable, optional
         Called with 1 after each generation of the differential evolution.
+    diagnostics : dict, optional
+        Filled with the search's record: ``generations``, ``max_generations``,
+        ``population``, ``evaluations``, ``converged`` (scipy's population
+        spread below its tolerance before the cap), ``stopped_at_generation_cap``,
+        ``message`` and ``start_kept`` (the start was better than the result).
 
     Returns
     -------
@@ -938,7 +952,8 @@ def optimize_single(
     """
     param = single_variable(problem.plant) if param is None else param
     x0 = _start(param, problem.plant.tilts_rad) if param.n_vars == 1 else None
-    x = _optimize(problem, param, seed=seed, x0=x0, maxiter=SINGLE_MAXITER, popsize=20, map=map, progress=progress)
+    x = _optimize(problem, param, seed=seed, x0=x0, maxiter=SINGLE_MAXITER, popsize=20, map=map, progress=progress,
+                  diagnostics=diagnostics)
     return param.tilts(x)
 
 
@@ -951,6 +966,7 @@ def optimize_multi(
     maxiter: int = MULTI_MAXITER,
     map: MapLike | None = None,
     progress: Callable[[int], None] | None = None,
+    diagnostics: dict | None = None,
 ) -> np.ndarray:
     """Seeded global optimum of the multi-variable parameterisation.
 
@@ -976,6 +992,8 @@ def optimize_multi(
         Map-like callable for the populations.
     progress : callable, optional
         Called with 1 after each generation of the differential evolution.
+    diagnostics : dict, optional
+        Filled with the search's record, as in :func:`optimize_single`.
 
     Returns
     -------
@@ -989,7 +1007,8 @@ def optimize_multi(
         candidates = [_start(param, t) for t in starts]
         feasible = [c for c in candidates if problem.feasible(param.tilts(c))] or candidates
         x0 = min(feasible, key=lambda c: problem.objective_value(param.tilts(c)))
-    x = _optimize(problem, param, seed=seed, x0=x0, maxiter=maxiter, popsize=12, map=map, progress=progress)
+    x = _optimize(problem, param, seed=seed, x0=x0, maxiter=maxiter, popsize=12, map=map, progress=progress,
+                  diagnostics=diagnostics)
     return param.tilts(x)
 
 
@@ -1073,6 +1092,12 @@ class DesignStudy:
         The optimization stages (``single``, ``multi``) that found no design
         meeting the constraints, each with the reason; such a stage has no
         entry in ``designs`` and ``points``.
+    searches : dict of str to dict
+        Each differential evolution (``single``, ``mirror_symmetric``,
+        ``multi``): its generations against the cap, evaluations, whether it
+        converged (scipy's population-spread test) or stopped at its generation
+        cap, scipy's message, and whether its start was kept over its result
+        (:func:`optimize_single`'s ``diagnostics``).
     """
 
     problem: DesignProblem
@@ -1087,6 +1112,7 @@ class DesignStudy:
     mirror_names: tuple[str, ...]
     seconds: dict[str, float]
     infeasible: dict[str, str] = field(default_factory=dict)
+    searches: dict[str, dict[str, object]] = field(default_factory=dict)
 
     @property
     def feasible(self) -> bool:
@@ -1119,6 +1145,7 @@ class DesignStudy:
                 data[name] = self.points[name].to_dict()
             elif name in self.infeasible:
                 data[name] = None
+        data["searches"] = {name: dict(info) for name, info in self.searches.items()}
         data["seconds"] = self.seconds
         data["definitions"] = DEFINITIONS | {"objective_value": objective_definition(problem)}
         return data
@@ -1237,6 +1264,7 @@ def design_study(
     seconds["sweep"] = clock() - t0
     symmetric, names = None, ()
     infeasible: dict[str, str] = {}
+    searches: dict[str, dict[str, object]] = {}
     found: dict[str, np.ndarray] = {}
 
     def accept(name: str, tilts: np.ndarray) -> None:
@@ -1250,26 +1278,30 @@ def design_study(
     if mode in ("single", "both"):
         t0 = clock()
         with _open(stages, "single-variable optimum (differential evolution)", SINGLE_MAXITER, "generation") as st:
-            accept("single", optimize_single(problem, seed=seed, map=map, progress=st.update))
+            accept("single", optimize_single(problem, seed=seed, map=map, progress=st.update,
+                                             diagnostics=searches.setdefault("single", {})))
         seconds["single"] = clock() - t0
     if mode in ("multi", "both"):
         t0 = clock()
         mirror = mirror_symmetric(plant)
         starts = [initial] + ([found["single"]] if "single" in found else [])
         with _open(stages, "mirror-symmetric optimum (differential evolution)", MULTI_MAXITER, "generation") as st:
-            symmetric = optimize_multi(problem, seed=seed, param=mirror, start_tilts=starts, map=map, progress=st.update)
+            symmetric = optimize_multi(problem, seed=seed, param=mirror, start_tilts=starts, map=map, progress=st.update,
+                                       diagnostics=searches.setdefault("mirror_symmetric", {}))
         names = tuple(mirror.names)
         seconds["mirror_symmetric"] = clock() - t0
         t0 = clock()
         with _open(stages, "multi-variable optimum (differential evolution)", MULTI_MAXITER, "generation") as st:
-            accept("multi", optimize_multi(problem, seed=seed, start_tilts=[symmetric] + starts[1:], map=map, progress=st.update))
+            accept("multi", optimize_multi(problem, seed=seed, start_tilts=[symmetric] + starts[1:], map=map, progress=st.update,
+                                           diagnostics=searches.setdefault("multi", {})))
         seconds["multi"] = clock() - t0
     points = {}
     with _open(stages, "figures of each design", len(designs), "design") as st:
         for name, t in designs.items():
             points[name] = problem.point(t)
             st.update(1)
-    return DesignStudy(problem, mode, int(seed), designs, points, angles, costs, conds, symmetric, names, seconds, infeasible)
+    return DesignStudy(problem, mode, int(seed), designs, points, angles, costs, conds, symmetric, names, seconds, infeasible,
+                       searches)
 
 
 #: ``stages(description, total, unit)``: opens the progress of one stage (a context manager with ``update(n)``).

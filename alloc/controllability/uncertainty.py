@@ -355,17 +355,24 @@ class UncertaintyResult:
         return out
 
     def to_npz(self, file: object) -> None:
-        """Write the per-sample margins, the per-direction probabilities and their errors, and the directions.
+        """Write the per-sample margins and scales, the sampled parameter values, the per-direction probabilities
+        and their errors, and the directions.
 
         Parameters
         ----------
         file : str, path-like or binary file
-            Where :func:`numpy.savez_compressed` writes the arrays ``margins``,
-            ``probability``, ``probability_error`` and ``directions``.
+            Where :func:`numpy.savez_compressed` writes the arrays ``margins``
+            (n_samples, n_directions), ``probability``, ``probability_error``,
+            ``directions``, ``required_scales``, ``disturbance_scales``
+            (n_samples,) and, for each uncertain parameter ``p``, its sampled
+            values ``sample_<p>`` (n_samples, its length; the file's units), so
+            a sensitivity study can relate each sample's scales to its values.
         """
+        names = sorted(self.samples[0]) if self.samples else []
+        values = {f"sample_{p}": np.array([np.atleast_1d(np.asarray(s[p], float)) for s in self.samples]) for p in names}
         np.savez_compressed(file, margins=self.margins, probability=self.probability, probability_error=self.probability_error,
                             directions=self.directions, required_scales=self.required_scales,
-                            disturbance_scales=self.disturbance_scales)
+                            disturbance_scales=self.disturbance_scales, **values)
 
     def convergence(self, name: str = "failure_percent") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Running mean of a metric over the first N samples and its standard error, for N = 1 .. n.

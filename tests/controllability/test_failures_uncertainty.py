@@ -262,3 +262,15 @@ def test_mirror_cases_are_listed_in_rotor_order_whatever_their_last_bits():
     assert [c.label for c in _sorted_worst_first(cases[::-1])] == ["P4", "P5", "P1", "P3", "P2"]  # the given order decides ties
     analysis = analyse_failures(EVTOL, FAST, order=1)
     assert [c.label for c in analysis.cases] == [f"P{i} off" for i in (1, 5, 4, 8, 3, 7, 2, 6)]
+
+
+def test_uncertainty_npz_holds_each_samples_parameter_values(tmp_path):
+    """uncertainty.npz keeps the sampled values beside each sample's scales (a sensitivity study needs both)."""
+    res = analyse_uncertainty(EVTOL, FAST, n_samples=5, seed=4)
+    res.to_npz(tmp_path / "u.npz")
+    arrays = np.load(tmp_path / "u.npz")
+    assert {f"sample_{p}" for p in EVTOL.uncertainty} <= set(arrays.files)
+    assert arrays["sample_cg_offset_m"].shape == (5, 3) and arrays["sample_mass_kg"].shape == (5, 1)
+    for i in (0, 4):
+        assert np.array_equal(arrays["sample_mass_kg"][i], res.samples[i]["mass_kg"])
+    assert np.array_equal(arrays["required_scales"], res.required_scales)
