@@ -241,6 +241,12 @@ def test_allocate_prints_the_documented_json(tmp_path, monkeypatch, capsys):
     (tmp_path / "demands.json").write_text(DEMANDS_JSON)
     assert main(["allocate", "--set", "rotor8", "--demands", "demands.json"]) == 0
     printed = json.loads(capsys.readouterr().out)
+    # where the set file lies and which machine ran are this run's own; the file's hash is the set's
+    assert printed["set_file"]["file_sha256"] == shown["set_file"]["file_sha256"] and printed["set_file"]["builtin"] == "rotor8"
+    assert Path(printed["set_file"]["file"]).name == "rotor8.json"
+    assert set(printed["provenance"]) == set(shown["provenance"])
+    for key in ("set_file", "provenance"):
+        printed[key] = shown[key]
     _close(printed, shown, "allocate")
     assert printed["status"] == ["optimal", "scaled"] and printed["scale"][0] >= 1.0 > printed["scale"][1]
     np.testing.assert_allclose(np.array(printed["demand"]) - printed["origin"], json.loads(DEMANDS_JSON)["demands"], atol=1e-15)

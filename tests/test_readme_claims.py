@@ -110,6 +110,7 @@ def test_auto_kernel_runs_numpy_for_a_small_first_call(monkeypatch):
     assert kernels.FIRST_LOAD_SCORES == 5 * 10**7
     monkeypatch.delenv(kernels.ENV_VAR, raising=False)
     monkeypatch.delitem(sys.modules, kernels._NUMBA_MODULE, raising=False)
+    monkeypatch.setattr(kernels, "_auto_scores", 0)  # a fresh process: the scores of earlier tests' calls do not count
     assert kernels.call_backend(5 * 10**7 - 1) == "numpy"
     assert kernels.call_backend(5 * 10**7) == kernels.kernel_backend()
     monkeypatch.setitem(sys.modules, kernels._NUMBA_MODULE, object())  # "loaded"

@@ -254,6 +254,7 @@ def rows_output(path: Path | None, columns: dict[str, np.ndarray], default: str,
         sys.stdout.write(text)
     else:
         write_file(path, text)
+        print(f"wrote {path}")
 
 
 def check_rows_output(path: Path | None, default: str) -> str:
@@ -388,6 +389,29 @@ def set_from_args(args: argparse.Namespace):
     plant = load_plant(args.plant or DEFAULT_PLANT)
     channels = check_channels(args.channels if args.channels is not None else DEFAULT_CHANNELS)
     return hover_ams(plant, None, channels), f"plant {plant.name} [{', '.join(channels)}; origin at hover]"
+
+
+def set_record(source: str | Path, path: Path) -> dict[str, object]:
+    """Which set file ran, for every output: the built-in name (or None), the file and the SHA-256 of its bytes."""
+    import hashlib
+
+    from ..runtime.data import builtin_sets
+
+    try:
+        digest = hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    except OSError:
+        digest = None
+    return {"builtin": str(source) if str(source) in builtin_sets() else None, "file": str(path), "file_sha256": digest}
+
+
+def input_record(args: argparse.Namespace) -> dict[str, object]:
+    """The input of ``--set``/``--plant`` (:func:`set_source_args`) as recorded in a report: a set file or a plant."""
+    if args.set is not None:
+        return {"kind": "set file"} | set_record(args.set, load_set_arg(args.set)[1])
+    from ..aircraft import load_plant
+
+    channels = args.channels if args.channels is not None else DEFAULT_CHANNELS
+    return {"kind": "plant", "channels": list(channels)} | plant_record(load_plant(args.plant or DEFAULT_PLANT))
 
 
 def refuse_channels_with_set(args: argparse.Namespace, ams, path: Path) -> None:

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from ..allocation.direct import ALLOCATION_METHODS
-from ._common import check_rows_output, load_set_arg, rows_output, set_file_field
+from ._common import check_rows_output, load_set_arg, provenance, rows_output, set_file_field, set_record
 
 __all__ = ["CONVENTION", "NOTES", "add_parser", "run"]
 
@@ -78,6 +78,7 @@ def run(args: argparse.Namespace) -> int:
          "demand": ams.origin + demands},
         "json",
         extra={"set": str(args.set), "method": resolve_allocation_method(ams, args.method), "origin": ams.origin, "convention": CONVENTION,
-               "units": units if isinstance(units, dict) else "the set file's own units (it states none)", "notes": NOTES},
+               "units": units if isinstance(units, dict) else "the set file's own units (it states none)", "notes": NOTES,
+               "set_file": set_record(args.set, path), "provenance": provenance()},
     )
     return 0

@@ -11,6 +11,7 @@ import numpy as np
 
 from ._common import (
     DEFAULT_CHANNELS,
+    input_record,
     load_set_arg,
     output_args,
     positive_int,
@@ -94,7 +95,8 @@ def run(args: argparse.Namespace) -> int:
     result = compare_allocators(ams, methods=list(args.methods), n_demands=args.demands, seed=args.seed, n_directions=args.directions)
     with writer:  # commits on success, removes the staged files on any error
         writer.discard(*FIGURES)  # those not written below
-        writer.write_text("compare.json", report_json(result.to_dict() | {"set": source, "channels": channels, "units": units}))
+        writer.write_text("compare.json", report_json(result.to_dict() | {"set": source, "input": input_record(args),
+                                                                        "channels": channels, "units": units}))
         buf = io.StringIO()
         csv.writer(buf, lineterminator="\n").writerows(
             [[repr(v) if isinstance(v, float) else v for v in row] for row in result.to_csv_rows()])

@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from ..rays import ALL_METHODS, AUTO_METHOD
-from ._common import check_rows_output, load_set_arg, rows_output
+from ._common import check_rows_output, load_set_arg, provenance, rows_output, set_record
 
 __all__ = ["CONVENTION", "add_parser", "run"]
 
@@ -44,10 +44,11 @@ def run(args: argparse.Namespace) -> int:
     from ..runtime.files import load_rows
 
     check_rows_output(args.out, "csv")  # a bad --out is refused before any work
-    ams, _ = load_set_arg(args.set)
+    ams, path = load_set_arg(args.set)
     d = load_rows(args.directions, what="directions", key="directions")
     res = solve_rays(ams, d, method=args.method)
     method = resolve_method(ams, args.method)
     rows_output(args.out, {"scale": res.scale, "status": res.status}, "csv",
-                extra={"set": str(args.set), "method": method, "convention": CONVENTION})
+                extra={"set": str(args.set), "set_file": set_record(args.set, path), "method": method, "convention": CONVENTION,
+                       "provenance": provenance()})
     return 0

@@ -10,6 +10,7 @@ from ..rays import ALL_METHODS
 from ._common import (
     fmt_ratio,
     fmt_time,
+    input_record,
     report_json,
     seed_int,
     set_from_args,
@@ -96,6 +97,7 @@ def run(args: argparse.Namespace) -> int:
         writer.discard(*FIGURES)  # those not written below
         data = report.to_dict(source)
         data["set"]["units"] = set_units(args)
+        data["input"] = input_record(args)
         writer.write_text("verify.json", report_json(data))
         with open(writer.path("verify.npz"), "wb") as fh:
             report.to_npz(fh)
