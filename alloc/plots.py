@@ -731,7 +731,11 @@ def plot_failure_cases(rows: list[dict[str, object]], path: str | os.PathLike[st
         values = np.concatenate([values, [float(nominal["min_margin"]), float(nominal["mean_margin"])]])
     lowest = float(np.nanmin(values)) if np.any(np.isfinite(values)) else 0.0
     lo = min(max(-1.0, lowest), 0.0)
-    ax.barh(y - 0.2, np.clip(mins, lo, None), height=0.38, color=np.where(mins < 0, "tab:red", "tab:blue"), label="min(m)")
+    # negative margins in purple: red is the required scale's colour in the first panel and the legend
+    negative = mins < 0
+    ax.barh(y - 0.2, np.clip(np.where(negative, np.nan, mins), lo, None), height=0.38, color="tab:blue", label="min(m) ≥ 0")
+    if np.any(negative):
+        ax.barh(y - 0.2, np.clip(np.where(negative, mins, np.nan), lo, None), height=0.38, color="tab:purple", label="min(m) < 0")
     ax.barh(y + 0.2, np.clip(means, lo, None), height=0.38, color="tab:gray", alpha=0.7, label="mean(m)")
     clipped = False
     for offset, v in ((-0.2, mins), (0.2, means)):
