@@ -72,6 +72,8 @@ from .plant import Body, LiftingSurface, Plant
 
 __all__ = [
     "BuildUpModel",
+    "DESCRIPTIVE_PARAMETERS",
+    "coefficient_parameters",
     "helmbold_lift_slope",
     "validate_flow_angles",
     "SKIN_FRICTION_COEFFICIENT",
@@ -101,6 +103,11 @@ STALL_DEG = {
     "horizontal_tail": (16.0, 10.0),
     "vertical_tail": (22.0, 14.0),
 }
+
+#: Keys of :attr:`BuildUpModel.parameters` that describe but do not determine the coefficients:
+#: the plant's name, the prose description, the formulas as text and the note of a plant without
+#: ``[aero]``.  Everything else (model and version, reference lengths, constants, components) does.
+DESCRIPTIVE_PARAMETERS = ("plant", "description", "formulas", "note")
 
 _X = np.array([1.0, 0.0, 0.0])
 _Y = np.array([0.0, 1.0, 0.0])
@@ -274,6 +281,42 @@ class _Constants:
     blend_rad: float
 
 
+def coefficient_parameters(parameters: dict) -> dict:
+    """The part of a model's parameters that determines its coefficients: no name, no prose.
+
+    Two plants whose :attr:`BuildUpModel.parameters` give equal results here
+    have bitwise equal coefficients at every (α, β): :meth:`BuildUpModel.coefficients`
+    uses only the reference lengths, the constants and the components'
+    values listed in the parameters (each component in order, since the sum
+    over components is taken in that order).
+
+    Parameters
+    ----------
+    parameters : dict
+        :attr:`BuildUpModel.parameters` (or the ``model_parameters`` of a table's JSON).
+
+    Returns
+    -------
+    dict
+        A shallow copy without the keys of :data:`DESCRIPTIVE_PARAMETERS`
+        (the plant's name, the description, the formulas as text, the note).
+
+    Raises
+    ------
+    InputError
+        ``parameters`` is not a dict.
+
+    Examples
+    --------
+    >>> from alloc.aircraft.plant import load_plant
+    >>> sorted(coefficient_parameters(BuildUpModel(load_plant("evtol8")).parameters))
+    ['components', 'constants', 'model', 'reference', 'version']
+    """
+    if not isinstance(parameters, dict):
+        raise InputError(f"parameters must be a dict; got {type(parameters).__name__}")
+    return {key: value for key, value in parameters.items() if key not in DESCRIPTIVE_PARAMETERS}
+
+
 class BuildUpModel:
     """The component build-up aerodynamics of one plant (see the module docstring).
 
@@ -289,6 +332,9 @@ class BuildUpModel:
     parameters : dict
         The model's parameters (constants, and per component its geometry,
         lift slope and stall angles), JSON-serialisable; written beside a table.
+        Everything the coefficients depend on is in it; :func:`coefficient_parameters`
+        drops the rest (the plant's name and the prose).  Change ``version``
+        whenever the coefficients of the same parameters change.
 
     Examples
     --------

@@ -18,6 +18,15 @@ Files: a CSV with the header ``alpha_deg,beta_deg,CX,CY,CZ,Cl,Cm,Cn`` and one
 row per node (α outer, β inner), every float written with ``repr`` so reading
 back is exact, and a JSON beside it naming the model, its parameters and the
 command that made the table.  Writing the same table gives the same bytes.
+
+The JSON also records ``geometry_sha256``, the fingerprint of everything that
+determines the table's values (:func:`fingerprint`): the model's parameters
+without the plant's name or any prose (:func:`~alloc.aircraft.aero.coefficient_parameters`:
+reference lengths, constants, every component's geometry, model and version)
+and the grid.  Two plants with the same fingerprint have the same table (on one
+platform: the last bits of the build-up are the platform's libm), so
+:func:`alloc.aircraft.aero_source.aero_model` picks a table by fingerprint,
+never by name.
 """
 
 from __future__ import annotations
@@ -36,10 +45,22 @@ from scipy.interpolate import BSpline, NdBSpline, make_interp_spline
 
 from ..errors import DataFileError, InputError
 from ..runtime.files import AtomicWriter
-from .aero import BuildUpModel, validate_flow_angles
+from .aero import BuildUpModel, coefficient_parameters, validate_flow_angles
 from .plant import Plant
 
-__all__ = ["AeroTable", "COLUMNS", "COEFFICIENTS", "DEFAULT_STEP_DEG", "build_table", "write_table", "load_table"]
+__all__ = [
+    "AeroTable",
+    "COLUMNS",
+    "COEFFICIENTS",
+    "DEFAULT_STEP_DEG",
+    "FINGERPRINT_VERSION",
+    "build_table",
+    "fingerprint",
+    "fingerprint_inputs",
+    "plant_fingerprint",
+    "write_table",
+    "load_table",
+]
 
 #: The coefficient names, in the order of the last axis of ``AeroTable.values``.
 COEFFICIENTS = ("CX", "CY", "CZ", "Cl", "Cm", "Cn")
@@ -49,6 +70,12 @@ COLUMNS = ("alpha_deg", "beta_deg") + COEFFICIENTS
 DEFAULT_STEP_DEG = 2.5
 #: Relative tolerance of the grid and constraint checks.
 _TOL = 1e-9
+#: Version of :func:`fingerprint`: change it when what enters the fingerprint changes, or when
+#: :func:`build_table` gives other values for the same model parameters and grid (every table
+#: recorded or cached under the old fingerprints is then no longer used).
+FINGERPRINT_VERSION = 1
+#: The format name in every table JSON.
+_FORMAT = "alloc aerodynamic coefficient table"
 
 
 def _regular(values: np.ndarray, start: float, stop: float, name: str) -> None:
@@ -200,6 +227,16 @@ class AeroTable:
         return self._spline(np.stack([a, b], axis=1))
 
 
+def _steps_per_90(step_deg: float) -> int:
+    """The number of grid steps in 90° for a step [deg]; InputError unless it divides 90 into at least 2."""
+    if isinstance(step_deg, bool) or not isinstance(step_deg, (int, float)) or not math.isfinite(step_deg) or step_deg <= 0:
+        raise InputError(f"step_deg must be a positive number of degrees; got {step_deg!r}")
+    n = round(90.0 / step_deg)
+    if n < 2 or abs(n * step_deg - 90.0) > 1e-9:
+        raise InputError(f"step_deg must divide 90 into at least 2 steps (e.g. 1, 2.5, 5, 10); got {step_deg!r}")
+    return n
+
+
 def build_table(plant: Plant, *, step_deg: float = DEFAULT_STEP_DEG) -> AeroTable:
     """Tabulate the build-up model of a plant on a regular grid.
 
@@ -225,11 +262,7 @@ def build_table(plant: Plant, *, step_deg: float = DEFAULT_STEP_DEG) -> AeroTabl
     InputError
         A step that is not positive, finite and a divisor of 90.
     """
-    if isinstance(step_deg, bool) or not isinstance(step_deg, (int, float)) or not math.isfinite(step_deg) or step_deg <= 0:
-        raise InputError(f"step_deg must be a positive number of degrees; got {step_deg!r}")
-    n = round(90.0 / step_deg)
-    if n < 2 or abs(n * step_deg - 90.0) > 1e-9:
-        raise InputError(f"step_deg must divide 90 into at least 2 steps (e.g. 1, 2.5, 5, 10); got {step_deg!r}")
+    n = _steps_per_90(step_deg)
     from ..runtime.memory import require_memory
 
     require_memory(f"step_deg {step_deg:g} ({(4 * n + 1) * (2 * n + 1):,} table cells)", (4 * n + 1) * (2 * n + 1), 4_000,
@@ -243,6 +276,118 @@ def build_table(plant: Plant, *, step_deg: float = DEFAULT_STEP_DEG) -> AeroTabl
     values[:, 0, :] = values[2 * n, 0, :]
     values[:, -1, :] = values[2 * n, -1, :]
     return AeroTable(alpha, beta, values)
+
+
+def _grid_description(alpha_count: int, beta_count: int) -> dict:
+    return {
+        "alpha_deg": {"min": -180.0, "max": 180.0, "step": 360.0 / (alpha_count - 1), "count": int(alpha_count)},
+        "beta_deg": {"min": -90.0, "max": 90.0, "step": 180.0 / (beta_count - 1), "count": int(beta_count)},
+    }
+
+
+def fingerprint_inputs(model_parameters: dict, *, alpha_count: int, beta_count: int) -> dict:
+    """Everything that determines a table's values, as hashed by :func:`fingerprint`.
+
+    Parameters
+    ----------
+    model_parameters : dict
+        :attr:`~alloc.aircraft.aero.BuildUpModel.parameters` of the model tabulated.
+    alpha_count, beta_count : int
+        Grid nodes in α (-180..180°) and β (-90..90°), each at least 5; the
+        steps are ``360 / (alpha_count - 1)`` and ``180 / (beta_count - 1)`` [deg].
+
+    Returns
+    -------
+    dict
+        ``fingerprint_version`` (:data:`FINGERPRINT_VERSION`), ``model_parameters``
+        (:func:`~alloc.aircraft.aero.coefficient_parameters`: model, version,
+        reference lengths, constants, components; not the plant's name, the
+        description or the formulas as text) and ``grid`` (min, max, step and
+        count of α and β).
+
+    Raises
+    ------
+    InputError
+        ``model_parameters`` not a dict, or counts that are not integers >= 5.
+    """
+    for name, count in (("alpha_count", alpha_count), ("beta_count", beta_count)):
+        if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 5:
+            raise InputError(f"{name} must be an integer of at least 5 grid nodes; got {count!r}")
+    return {
+        "fingerprint": "alloc aerodynamic table inputs",
+        "fingerprint_version": FINGERPRINT_VERSION,
+        "model_parameters": coefficient_parameters(model_parameters),
+        "grid": _grid_description(int(alpha_count), int(beta_count)),
+    }
+
+
+def fingerprint(model_parameters: dict, *, alpha_count: int, beta_count: int) -> str:
+    """SHA-256 of the canonical JSON of :func:`fingerprint_inputs`: the table's ``geometry_sha256``.
+
+    Canonical JSON: keys sorted, no spaces, ASCII only, floats by ``repr``
+    (``0.1`` is ``0.1``; ``-0.0`` stays distinct from ``0.0``), integers as
+    integers.  It changes with every value the coefficients depend on and with
+    the grid, and not with the plant's name, its description or anything
+    outside ``[aero]`` (mass, rotors, uncertainty), which never enter a table.
+
+    Parameters
+    ----------
+    model_parameters : dict
+        :attr:`~alloc.aircraft.aero.BuildUpModel.parameters`.
+    alpha_count, beta_count : int
+        Grid nodes in α and β (145 and 73 for the 2.5° grid).
+
+    Returns
+    -------
+    str
+        64 lowercase hexadecimal digits.
+
+    Raises
+    ------
+    InputError
+        Parameters that are not JSON-serialisable (or hold NaN or infinity),
+        or bad counts (:func:`fingerprint_inputs`).
+    """
+    inputs = fingerprint_inputs(model_parameters, alpha_count=alpha_count, beta_count=beta_count)
+    try:
+        text = json.dumps(inputs, sort_keys=True, separators=(",", ":"), ensure_ascii=True, allow_nan=False)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"model_parameters must be JSON-serialisable without NaN or infinity: {exc}") from None
+    return hashlib.sha256(text.encode("ascii")).hexdigest()
+
+
+def plant_fingerprint(plant: Plant, *, step_deg: float = DEFAULT_STEP_DEG) -> str:
+    """The fingerprint (``geometry_sha256``) of the table :func:`build_table` makes for a plant.
+
+    Computed from the plant alone (no table is built): the build-up model's
+    parameters (:func:`fingerprint`) and the grid of ``step_deg``.
+
+    Parameters
+    ----------
+    plant : Plant
+        Only ``plant.aero`` enters (through :class:`~alloc.aircraft.aero.BuildUpModel`);
+        the name, mass, rotors and uncertainty do not.
+    step_deg : float, optional
+        Grid step [deg], as for :func:`build_table` (default 2.5°).
+
+    Returns
+    -------
+    str
+        64 lowercase hexadecimal digits.
+
+    Raises
+    ------
+    InputError
+        A step that does not divide 90 (as :func:`build_table`).
+
+    Examples
+    --------
+    >>> from alloc.aircraft.plant import load_plant
+    >>> len(plant_fingerprint(load_plant("evtol8")))
+    64
+    """
+    n = _steps_per_90(step_deg)
+    return fingerprint(BuildUpModel(plant).parameters, alpha_count=4 * n + 1, beta_count=2 * n + 1)
 
 
 def _number(x: float) -> str:
@@ -275,8 +420,10 @@ def write_table(
         node, α outer and β inner; floats by ``repr`` (exact round trip).
     json_path : path-like
         Names the model (``model_parameters["model"]``), its parameters, the
-        command that regenerates the files, the grid, the conventions and the
-        SHA-256 of the CSV text.  No time stamps or absolute paths.
+        command that regenerates the files, the grid, the conventions, the
+        SHA-256 of the CSV text (``csv_sha256``) and the fingerprint of the
+        table's inputs (``geometry_sha256``, :func:`fingerprint` of
+        ``model_parameters`` and the grid).  No time stamps or absolute paths.
     model_parameters : dict
         JSON-serialisable parameters, e.g. :attr:`BuildUpModel.parameters`.
     command : str
@@ -296,21 +443,26 @@ def write_table(
     if not isinstance(command, str):
         raise InputError(f"command must be a string; got {type(command).__name__}")
     csv_path, json_path = Path(csv_path), Path(json_path)
+    text, meta_text = _render(table, csv_path.name, model_parameters, command)
+    _write_texts(((csv_path, text), (json_path, meta_text)))
+
+
+def _render(table: AeroTable, csv_name: str, model_parameters: dict, command: str) -> tuple[str, str]:
+    """The CSV text and the JSON text of a table (see :func:`write_table`)."""
     text = _csv_text(table)
-    step_a, step_b = table.step_deg
     meta = {
-        "format": "alloc aerodynamic coefficient table",
+        "format": _FORMAT,
         "version": 1,
         "model": model_parameters.get("model"),
         "command": command,
-        "csv": csv_path.name,
+        "csv": csv_name,
         "csv_sha256": hashlib.sha256(text.encode("utf-8")).hexdigest(),
+        "geometry_sha256": fingerprint(
+            model_parameters, alpha_count=int(table.alpha_deg.size), beta_count=int(table.beta_deg.size)
+        ),
         "columns": list(COLUMNS),
         "rows": "one per grid node, alpha outer, beta inner",
-        "grid": {
-            "alpha_deg": {"min": -180.0, "max": 180.0, "step": step_a, "count": int(table.alpha_deg.size)},
-            "beta_deg": {"min": -90.0, "max": 90.0, "step": step_b, "count": int(table.beta_deg.size)},
-        },
+        "grid": _grid_description(int(table.alpha_deg.size), int(table.beta_deg.size)),
         "conventions": {
             "axes": "body axes forward-right-down, moments about the centre of gravity",
             "flow": "V_B = V (cos alpha cos beta, sin beta, sin alpha cos beta); alpha = atan2(w, u), beta = asin(v / V)",
@@ -323,9 +475,22 @@ def write_table(
         meta_text = json.dumps(meta, indent=2, ensure_ascii=False, allow_nan=False) + "\n"
     except (TypeError, ValueError) as exc:
         raise InputError(f"model_parameters must be JSON-serialisable without NaN or infinity: {exc}") from None
+    return text, meta_text
+
+
+def _write_texts(files: tuple[tuple[Path, str], ...]) -> None:
+    """Write text files atomically, as one set per folder (:class:`~alloc.runtime.files.AtomicWriter`).
+
+    Raises
+    ------
+    DataFileError
+        A folder that cannot be created or written, or a file that cannot be
+        written; nothing is left half-written and no existing file is changed.
+    """
     writers: dict[Path, AtomicWriter] = {}
+    first = files[0][0]
     try:
-        for path, content in ((Path(csv_path), text), (Path(json_path), meta_text)):
+        for path, content in files:
             writer = writers.get(path.parent) or writers.setdefault(path.parent, AtomicWriter(path.parent))
             writer.write_text(path.name, content)
         for writer in writers.values():
@@ -333,7 +498,11 @@ def write_table(
     except OSError as exc:
         for writer in writers.values():
             writer.abort()
-        raise DataFileError(f"cannot write {str(exc.filename or csv_path)!r}: {exc.strerror or exc}") from None
+        raise DataFileError(f"cannot write {str(exc.filename or first)!r}: {exc.strerror or exc}") from None
+    except DataFileError:
+        for writer in writers.values():
+            writer.abort()
+        raise
 
 
 def load_table(csv_path: str | os.PathLike[str]) -> AeroTable:
@@ -356,13 +525,22 @@ def load_table(csv_path: str | os.PathLike[str]) -> AeroTable:
         or duplicated node, or values that break periodicity in α or
         α-independence at β = ±90° (see :class:`AeroTable`).
     """
+    return _parse_table(_read_table_text(csv_path), str(csv_path))
+
+
+def _read_table_text(csv_path: str | os.PathLike[str]) -> str:
+    """The text of a table file (universal newlines, so its SHA-256 is the one :func:`write_table` recorded)."""
     source = str(csv_path)
     try:
-        text = Path(csv_path).read_text(encoding="utf-8")
+        return Path(csv_path).read_text(encoding="utf-8")
     except FileNotFoundError:
         raise DataFileError(f"aero table {source!r} does not exist") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise DataFileError(f"aero table {source!r} cannot be read: {exc.__class__.__name__}") from None
+
+
+def _parse_table(text: str, source: str) -> AeroTable:
+    """The table in the text of a CSV file named ``source`` (for messages); see :func:`load_table`."""
     rows = list(csv.reader(io.StringIO(text)))
     if not rows or [h.strip() for h in rows[0]] != list(COLUMNS):
         found = rows[0] if rows else "an empty file"
