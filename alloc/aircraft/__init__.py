@@ -4,6 +4,7 @@ Submodules are imported on use; ``import alloc.aircraft`` itself loads only the
 plant format and rotor model.
 """
 
+from .aero_source import AeroSource, aero_model
 from .channels import CHANNELS, check_channels, hover_point, to_channels
 from .envelope import cuboid_boundary_points, ellipsoid_boundary_points
 from .plant import Plant, builtin_plants, load_plant
@@ -30,6 +31,8 @@ __all__ = [
     "trim",
     "TrimResult",
     "default_aero_model",
+    "aero_model",
+    "AeroSource",
     "cuboid_boundary_points",
     "ellipsoid_boundary_points",
 ]
