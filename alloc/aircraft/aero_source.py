@@ -379,7 +379,12 @@ def aero_model(plant: Plant, *, cache: bool | None = None) -> tuple[AeroModel, A
     if folder is not None:
         csv_path = folder / f"{fp}.csv"
         try:
+            # made here, for good: AtomicWriter removes the folders it made for its probe, which
+            # would pull the folder from under another process writing the same entry
+            folder.mkdir(parents=True, exist_ok=True)
             _write_texts(((csv_path, text), (folder / f"{fp}.json", meta_text)))
+        except OSError as exc:
+            note = (note + "; " if note else "") + f"not cached: cache folder {str(folder)!r} cannot be created: {exc.strerror or exc}"
         except DataFileError as exc:
             note = (note + "; " if note else "") + f"not cached: {exc}"
         else:

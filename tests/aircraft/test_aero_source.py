@@ -29,10 +29,10 @@ from alloc.aircraft.trim import NoAero
 from alloc.controllability.requirements import Requirements
 from alloc.controllability.rms import analyse
 from alloc.errors import DataFileError, InputError
+from alloc.runtime.data import data_folder
 
-ROOT = Path(__file__).resolve().parents[2]
-DATA = ROOT / "data" / "aero"
-EVTOL8_TOML = (ROOT / "data" / "plants" / "evtol8.toml").read_text(encoding="utf-8")
+DATA = data_folder() / "aero"  # where aero_model looks (the installed package's data, or the checkout's)
+EVTOL8_TOML = (data_folder() / "plants" / "evtol8.toml").read_text(encoding="utf-8")
 #: Reduced requirements: 981 disturbance points, 432 directions (the analysis takes a few hundredths of a second).
 FAST = Requirements(n_phi=3, n_theta=3, n_beta=(6, 6, 12))
 
@@ -480,35 +480,45 @@ def test_read_only_cache_folder_means_no_caching(tmp_path, monkeypatch):
 # ------------------------------------------------------------------ concurrent writers
 
 
-def _write_entry_repeatedly(plant_path: str, root: str, times: int) -> None:
-    """Write the cache entry of a plant ``times`` times, the way aero_model writes it."""
+def _use_and_rewrite(plant_path: str, root: str, times: int, results) -> None:
+    """``times`` times: the plant's model by aero_model (built and written, or read), then its entry written again."""
     import os
 
-    os.environ["ALLOC_CACHE_DIR"] = root
-    from alloc.aircraft import aero_source as source_module
-    from alloc.aircraft.tables import _render, _write_texts, plant_fingerprint
+    from alloc.aircraft.tables import _render, _write_texts
 
+    os.environ["ALLOC_CACHE_DIR"] = root
     plant = load_plant(plant_path)
-    fp = plant_fingerprint(plant)
-    text, meta = _render(build_table(plant), f"{fp}.csv", BuildUpModel(plant).parameters, source_module._CACHE_COMMAND)
-    folder = source_module.cache_folder()
+    reference = build_table(plant)
+    text = meta = None
     for _ in range(times):
-        _write_texts(((folder / f"{fp}.csv", text), (folder / f"{fp}.json", meta)))
+        aero_source._PARSED.clear()  # read the entry back, not this process's memo
+        model, source = aero_model(plant)
+        results.put((source.kind, source.path is not None, source.note, np.array_equal(model.values, reference.values)))
+        if text is None:
+            text, meta = _render(model, f"{source.fingerprint}.csv", BuildUpModel(plant).parameters, aero_source._CACHE_COMMAND)
+        folder = Path(root) / "aero"
+        _write_texts(((folder / f"{source.fingerprint}.csv", text), (folder / f"{source.fingerprint}.json", meta)))
 
 
 def test_two_processes_writing_one_entry_leave_it_whole(tmp_path, cache_dir):
+    """Two processes building, reading and rewriting one entry at once, from a cache folder that does not exist yet."""
     if "fork" not in multiprocessing.get_all_start_methods():
         pytest.skip("needs the fork start method")
     plant_path = tmp_path / "bigfin.toml"
     plant_path.write_text(bigfin_text())
     context = multiprocessing.get_context("fork")
-    workers = [context.Process(target=_write_entry_repeatedly, args=(str(plant_path), str(cache_dir), 15))
+    results = context.Queue()
+    workers = [context.Process(target=_use_and_rewrite, args=(str(plant_path), str(cache_dir), 6, results))
                for _ in range(2)]
     for w in workers:
         w.start()
+    outcomes = [results.get(timeout=120) for _ in range(12)]
     for w in workers:
         w.join(60)
     assert [w.exitcode for w in workers] == [0, 0]
+    # every call got the plant's table whole, built and written or read back, never a damaged entry
+    assert all(kind in ("built table", "cached table") and written and note is None and same
+               for kind, written, note, same in outcomes), outcomes
     plant = load_plant(plant_path)
     model, source = aero_model(plant)
     assert source.kind == "cached table"
