@@ -10,6 +10,20 @@ import pytest
 from alloc import AttainableMomentSet
 
 
+@pytest.fixture(scope="session", autouse=True)
+def _private_aero_cache(tmp_path_factory):
+    """Tables built for test plants go to a folder of this test run, never to the user's cache (ALLOC_CACHE_DIR)."""
+    import os
+
+    previous = os.environ.get("ALLOC_CACHE_DIR")
+    os.environ["ALLOC_CACHE_DIR"] = str(tmp_path_factory.mktemp("alloc-cache"))
+    yield
+    if previous is None:
+        os.environ.pop("ALLOC_CACHE_DIR", None)
+    else:
+        os.environ["ALLOC_CACHE_DIR"] = previous
+
+
 def random_set(k: int, m: int, seed: int, *, inside: bool = True) -> AttainableMomentSet:
     """A random set with asymmetric limits and an origin at a random interior point."""
     rng = np.random.default_rng(seed)

@@ -72,22 +72,16 @@ class NoAero:
 
 
 def default_aero_model(plant: Plant) -> AeroModel:
-    """The plant's committed table (``data/aero/<name>.csv``) if there is one, else its build-up model.
+    """The plant's aerodynamics by its geometry: :func:`alloc.aircraft.aero_source.aero_model` ``(plant)[0]``.
 
-    A plant without an ``[aero]`` table gets :class:`NoAero`.
+    A committed table whose recorded geometry fingerprint matches the plant's,
+    else a table cached for that fingerprint, else a table built now for the
+    plant (and cached); :class:`NoAero` without an ``[aero]`` table.  Never
+    chosen by the plant's name.
     """
-    if plant.aero is None:
-        return NoAero()
-    from ..runtime.data import data_folder
+    from .aero_source import aero_model
 
-    table_file = data_folder() / "aero" / f"{plant.name}.csv"
-    if table_file.is_file():
-        from .tables import load_table
-
-        return load_table(table_file)
-    from .aero import BuildUpModel
-
-    return BuildUpModel(plant)
+    return aero_model(plant)[0]
 
 
 def aero_forces_moments(plant: Plant, model: AeroModel, v_body: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

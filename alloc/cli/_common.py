@@ -32,28 +32,49 @@ def plant_arg(p: argparse.ArgumentParser, *, tilt_help: str | None = "the rotor 
     p.add_argument("--plant", default=DEFAULT_PLANT, metavar="NAME", help=f"plant file or built-in plant (default {DEFAULT_PLANT})")
     if tilt_help is None:
         return
+    p.add_argument("--no-cache", action="store_true",
+                   help="neither read nor write the user cache of aerodynamic tables built for a plant's own geometry "
+                   "(the same as ALLOC_NO_CACHE=1); the table is built in memory")
     p.add_argument("--tilt-deg", type=finite_float, nargs="+", metavar="DEG",
                    help=f"{tilt_help}: one angle PHI (rotor i gets sign_i * PHI, sign_i the sign of the file's tilt, a zero "
                    "tilt counting as +1) or one signed angle per rotor in rotor order, as alloc optimize reports a design "
                    "(default: the file's tilts)")
 
 
-def load_plant_arg(args: argparse.Namespace):
-    """The plant of ``--plant`` with the tilts of ``--tilt-deg`` applied (:meth:`Plant.tilts_from_deg`)."""
+def load_plant_arg(args: argparse.Namespace, *, aerodynamics: bool = True):
+    """The plant of ``--plant`` with the tilts of ``--tilt-deg`` applied (:meth:`Plant.tilts_from_deg`), and the
+    aerodynamic model it is analysed with (:class:`~alloc.aircraft.aero_source.AeroSource`; None when
+    ``aerodynamics`` is False: the command uses none)."""
     from ..aircraft import load_plant
+    from ..aircraft.aero_source import aero_model
 
+    if getattr(args, "no_cache", False):
+        os.environ["ALLOC_NO_CACHE"] = "1"  # every aero_model call of this run, the analysis's included
     plant = load_plant(args.plant)
     if getattr(args, "tilt_deg", None) is not None:
         try:
             plant = plant.with_tilts(plant.tilts_from_deg(args.tilt_deg))
         except AllocError as exc:
             raise type(exc)(f"--tilt-deg: {exc}") from None
-    return plant
+    return plant, (aero_model(plant)[1] if aerodynamics else None)
+
+
+def builtin_name(plant) -> str | None:
+    """The built-in plant's name when ``plant`` was read from alloc's own file of that name, else None."""
+    from ..runtime.data import builtin_plants, data_folder
+
+    if not plant.source or plant.name not in builtin_plants():
+        return None
+    try:
+        same = Path(plant.source).resolve() == (data_folder() / "plants" / f"{plant.name}.toml").resolve()
+    except OSError:
+        return None
+    return plant.name if same else None
 
 
 def plant_label(plant) -> str:
     """The plant's name, and its file's name when it is not the built-in plant of that name (titles, printed lines)."""
-    if plant_record(plant)["builtin"]:
+    if builtin_name(plant):
         return plant.name
     return f"{plant.name} ({Path(plant.source).name})" if plant.source else f"{plant.name} (made in code)"
 
@@ -63,23 +84,17 @@ def tilts_text(plant) -> str:
     return "tilts " + " ".join(f"{v:+.4g}" for v in np.degrees(plant.tilts_rad)) + " deg"
 
 
-def plant_record(plant) -> dict[str, object]:
-    """Which plant ran, for every output: name, file (built-in or path), the file's SHA-256 and the tilts in effect."""
-    from ..runtime.data import builtin_plants, data_folder
-
+def plant_record(plant, aero=None) -> dict[str, object]:
+    """Which plant ran, for every output: name, file (built-in or path), the file's SHA-256, the tilts in effect
+    and the aerodynamic model (``aero``, an :class:`~alloc.aircraft.aero_source.AeroSource`; None: not used)."""
     source = Path(plant.source) if plant.source else None
-    builtin = None
-    if source is not None and plant.name in builtin_plants():
-        try:
-            builtin = plant.name if source.resolve() == (data_folder() / "plants" / f"{plant.name}.toml").resolve() else None
-        except OSError:
-            builtin = None
     return {
         "name": plant.name,
-        "builtin": builtin,
+        "builtin": builtin_name(plant),
         "file": None if source is None else str(source),
         "file_sha256": plant.source_sha256 or None,
         "tilts_deg": [float(v) for v in np.degrees(plant.tilts_rad)],
+        "aerodynamics": None if aero is None else aero.to_dict(),
     }
 
 
@@ -411,7 +426,7 @@ def input_record(args: argparse.Namespace) -> dict[str, object]:
     from ..aircraft import load_plant
 
     channels = args.channels if args.channels is not None else DEFAULT_CHANNELS
-    return {"kind": "plant", "channels": list(channels)} | plant_record(load_plant(args.plant or DEFAULT_PLANT))
+    return {"kind": "plant", "channels": list(channels)} | plant_record(load_plant(args.plant or DEFAULT_PLANT))  # no aerodynamics
 
 
 def refuse_channels_with_set(args: argparse.Namespace, ams, path: Path) -> None:

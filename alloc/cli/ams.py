@@ -53,7 +53,7 @@ def run(args: argparse.Namespace) -> int:
     from ..rays import boundary_scale
 
     writer = None if args.out is None else output_file(args.out)  # a bad --out is refused before the table
-    plant = load_plant_arg(args)
+    plant, _ = load_plant_arg(args, aerodynamics=False)
     channels = check_channels(args.channels)
     ams = hover_ams(plant, None, channels)
     B = effectiveness_matrix(plant, None, channels)

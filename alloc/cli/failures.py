@@ -71,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
     from ..controllability.failures import analyse_failures, failure_combinations
     from ..runtime.files import AtomicWriter
 
-    plant = load_plant_arg(args)
+    plant, aero = load_plant_arg(args)
     req = requirements_from_args(args)
     writer = AtomicWriter(args.out)
     n_cases = len(failure_combinations(plant, args.order))
@@ -84,7 +84,7 @@ def run(args: argparse.Namespace) -> int:
         note = REPORT_UNITS_NOTE + ("; hover_violation and acai are distances in the space of these channels "
                                     "(unscaled, so in their mixed units)")
         writer.write_text("failures.json", report_json(analysis.to_dict() | {
-            "plant": plant_record(plant), "requirements": requirements_si(nominal.requirements),
+            "plant": plant_record(plant, aero), "requirements": requirements_si(nominal.requirements),
             "units": units_field(nominal.channels, note=note)}))
         buf = io.StringIO()
         csv.writer(buf, lineterminator="\n").writerows(analysis.csv_rows())
@@ -99,7 +99,7 @@ def run(args: argparse.Namespace) -> int:
                   "yes" if r["controllable"] else "no", f"{r['required_scale']:.3f}", f"{r['disturbance_scale']:.3f}", f"{r['acai']:+.4g}",
                   f"{r['mean_margin']:.3f}" if r["hover_possible"] else "-", f"{r['min_margin']:.3f}" if r["hover_possible"] else "-",
                   f"{r['failure_percent']:.2f} %"] for r in rows]
-        print(f"plant {plant_label(plant)}, {tilts_text(plant)}")
+        print(f"plant {plant_label(plant)}, {tilts_text(plant)}; {aero.describe()}")
         print(f"plant {plant.name}, {len(cases)} failure cases (order {args.order}), {nominal.n_directions:,} directions, channels {', '.join(nominal.channels)}")
         print(table_text(table, ["case", "hover", "controllable (exact)", "required scale", "disturbance scale", "ACAI",
                                  "mean(m) grid", "min(m) grid", "failure grid"]))

@@ -30,6 +30,7 @@ from ._common import (
     stage,
     sweep_executor,
     table_text,
+    tilts_text,
     units_field,
     written_lines,
 )
@@ -105,7 +106,7 @@ def run(args: argparse.Namespace) -> int:
     from ..controllability.requirements import DEFAULT_N_BETA
     from ..runtime.files import AtomicWriter
 
-    plant = load_plant_arg(args)
+    plant, aero = load_plant_arg(args)
     channels = check_channels(args.channels)
     if args.rms_source == "projection":
         rms_channels = CHANNELS
@@ -130,7 +131,7 @@ def run(args: argparse.Namespace) -> int:
         study = design.design_study(problem, mode=args.mode, seed=args.seed, map=pool,
                                     stages=lambda desc, total, unit: stage(desc, total, unit=unit, quiet=args.quiet))
     seconds = {"rms": rms_seconds} | study.seconds
-    data = study.to_dict() | {"plant": plant_record(plant), "seconds": seconds, "requirements": requirements_si(req),
+    data = study.to_dict() | {"plant": plant_record(plant, aero), "seconds": seconds, "requirements": requirements_si(req),
                               "units": units_field(problem.channels, note=REPORT_UNITS_NOTE)}
     with writer:  # commits on success, removes the staged files on any error
         writer.discard(*FIGURES)  # an earlier run's figures must not sit beside this run's report
@@ -142,6 +143,7 @@ def run(args: argparse.Namespace) -> int:
         if not args.no_figures:
             _figures(problem, study, writer, args)
     if not args.quiet:
+        print(f"plant {plant_label(plant)}, initial {tilts_text(plant)}; {aero.describe()}")
         print(report_text(study))
         print(search_text(study))
         print("seconds: " + ", ".join(f"{k} {v:.4g}" for k, v in seconds.items()))
@@ -163,7 +165,7 @@ def design_files(plant, study: DesignStudy, args: argparse.Namespace) -> dict[st
 
     if not plant.source:
         return {}
-    record = plant_record(plant)
+    record = plant_record(plant, aero)
     origin = record["builtin"] or record["file"]
     out = {}
     for name, tilts in study.designs.items():

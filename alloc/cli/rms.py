@@ -80,7 +80,7 @@ def run(args: argparse.Namespace) -> int:
     if args.study is None and args.scheduler is not None:
         raise InputError("--scheduler applies to --study (its rows run on the executor); without --study alloc rms runs one "
                          "analysis here: drop --scheduler, or add --study directions|attitude")
-    plant = load_plant_arg(args)
+    plant, aero = load_plant_arg(args)
     req = requirements_from_args(args)
     writer = AtomicWriter(args.out)
     header = ["resolution", "directions", "mean(m) grid", "min(m) grid", "failure grid"]
@@ -106,10 +106,11 @@ def run(args: argparse.Namespace) -> int:
             writer.write_text(f"rms_study_{args.study}.md", md)
             writer.write_text(f"rms_study_{args.study}.csv", buf.getvalue())
             writer.write_text(f"rms_study_{args.study}.json", report_json(
-                study.to_dict() | {"plant": plant_record(plant), "requirements": requirements_si(study.requirements), "units": units_field(req.channels, note=REPORT_UNITS_NOTE)}))
+                study.to_dict() | {"plant": plant_record(plant, aero), "requirements": requirements_si(study.requirements), "units": units_field(req.channels, note=REPORT_UNITS_NOTE)}))
             writer.commit()
             if not args.quiet:
                 print(f"plant {plant_label(plant)}, {args.study} study, {tilts_text(plant)}, channels {', '.join(req.channels)}")
+                print(aero.describe())
                 print(table_text(rows, full_header))
                 for line in written_lines(writer):
                     print(line)
@@ -119,7 +120,7 @@ def run(args: argparse.Namespace) -> int:
         failed_trims = res.failed_trims()
         writer.discard(*FIGURES)  # those not written below
         writer.write_text("rms.json", report_json(
-            res.to_dict() | {"plant": plant_record(plant), "requirements": requirements_si(res.requirements), "units": units_field(res.channels, note=REPORT_UNITS_NOTE)}))
+            res.to_dict() | {"plant": plant_record(plant, aero), "requirements": requirements_si(res.requirements), "units": units_field(res.channels, note=REPORT_UNITS_NOTE)}))
         with open(writer.path("rms.npz"), "wb") as fh:
             res.to_npz(fh)
         if not args.no_figures:
@@ -138,6 +139,7 @@ def run(args: argparse.Namespace) -> int:
     if not args.quiet:
         print(f"plant {plant_label(plant)}, {tilts_text(plant)}, channels {', '.join(res.channels)}, {res.n_directions:,} {res.direction_kind} directions, "
               f"{res.disturbance.points.shape[0]:,} disturbance points, {len(failed_trims)} failed trims")
+        print(aero.describe())
         print(table_text([metrics_row(" x ".join(map(str, req.beta_counts)) if res.direction_kind == "grid" else "uniform", res)], header))
         for line in verdict_lines(res):
             print(line)

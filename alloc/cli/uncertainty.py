@@ -78,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
     )
     from ..runtime.files import AtomicWriter
 
-    plant = load_plant_arg(args)
+    plant, aero = load_plant_arg(args)
     check_uncertain(plant)
     req = requirements_from_args(args)
     if args.samples < 1:
@@ -95,7 +95,7 @@ def run(args: argparse.Namespace) -> int:
         kind, workers = ex.kind, ex.workers
     elapsed = time.perf_counter() - t0
     summary = res.to_dict() | {"executor": kind, "workers": workers, "seconds": elapsed}
-    summary |= {"plant": plant_record(plant), "requirements": requirements_si(req), "units": units_field(req.channels, note=REPORT_UNITS_NOTE)}
+    summary |= {"plant": plant_record(plant, aero), "requirements": requirements_si(req), "units": units_field(req.channels, note=REPORT_UNITS_NOTE)}
     with writer:  # commits on success, removes the staged files on any error
         writer.discard(*FIGURES)  # those not written below
         writer.write_text("uncertainty.json", report_json(summary))
@@ -118,7 +118,7 @@ def run(args: argparse.Namespace) -> int:
             m = summary[name]
             q = m["quantiles_5_50_95"]
             rows.append([name, f"{m['mean']:.4g}", f"{m['mc_standard_error']:.2g}", f"{q[0]:.4g}", f"{q[1]:.4g}", f"{q[2]:.4g}"])
-        print(f"plant {plant_label(plant)}, {tilts_text(plant)}")
+        print(f"plant {plant_label(plant)}, {tilts_text(plant)}; {aero.describe()}")
         print(f"plant {plant.name}, {res.n_samples} samples ({args.sampler}, seed {args.seed}), {kind} executor with {workers} worker(s), {elapsed:.2f} s")
         print(table_text(rows, ["metric", "mean", "MC std err", "5 %", "50 %", "95 %"]))
         print(f"directions with P(m >= 0) < 1: {summary['directions_with_probability_below_1']} of {summary['n_directions']}; "

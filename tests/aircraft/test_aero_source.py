@@ -303,8 +303,6 @@ def test_bigfin_is_built_then_cached(tmp_path, cache_dir, committed, committed_a
     assert result.exact.disturbance_points_outside > 10 * committed_analysis.exact.disturbance_points_outside
 
 
-@pytest.mark.xfail(strict=True, reason="alloc.aircraft.trim.default_aero_model still picks data/aero/<name>.csv by "
-                   "name; remove this mark once it returns aero_model(plant)[0] (issue 24)")
 def test_default_aero_model_follows_the_geometry(tmp_path, cache_dir):
     from alloc.aircraft.trim import default_aero_model
 

@@ -288,9 +288,13 @@ def test_no_aero_model_and_plants_without_aero():
 
 
 def test_default_aero_model_prefers_the_committed_table():
-    """evtol8 has data/aero/evtol8.csv: its table; quad4 given an [aero] block has no table: its build-up model."""
+    """evtol8 has data/aero/evtol8.csv: its table; quad4 given an [aero] block has no committed table: a table built
+    for its own geometry (the same grid), whose values are its build-up model's at the nodes."""
     assert isinstance(default_aero_model(EVTOL), AeroTable)
-    model = default_aero_model(replace(QUAD, aero=AERO))
-    assert isinstance(model, BuildUpModel)
+    plant = replace(QUAD, aero=AERO)
+    model = default_aero_model(plant)
+    assert isinstance(model, AeroTable)
+    alpha, beta = np.radians([10.0, -30.0]), np.radians([5.0, 0.0])
+    assert_allclose(model.coefficients(alpha, beta), BuildUpModel(plant).coefficients(alpha, beta), rtol=0, atol=1e-12)
     assert model.coefficients(np.array([0.1]), np.array([0.0])).shape == (1, 6)
     assert isinstance(default_aero_model(QUAD), NoAero)

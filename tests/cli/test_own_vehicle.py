@@ -132,3 +132,47 @@ def test_a_search_at_its_generation_cap_says_so():
     optimize_multi(problem, seed=0, maxiter=2, diagnostics=info)
     assert info["stopped_at_generation_cap"] and not info["converged"] and info["generations"] == info["max_generations"] == 2
     assert info["population"] == 12 * 8
+
+
+def _bigfin(folder: Path, name: str = "evtol8") -> Path:
+    text = EVTOL_FILE.read_text()
+    assert "[aero.vertical_tail]\narea_m2 = 0.12" in text
+    path = folder / f"bigfin-{name}.toml"
+    path.write_text(text.replace("[aero.vertical_tail]\narea_m2 = 0.12", "[aero.vertical_tail]\narea_m2 = 0.60")
+                    .replace('name = "evtol8"', f'name = "{name}"'))
+    return path
+
+
+def test_the_aerodynamics_follow_the_geometry_and_every_report_says_which_ran(tmp_path, monkeypatch, capsys):
+    """The issue's bigfin case: a five times larger fin under the name evtol8 gets its own table (built, then
+    cached), not the committed one; a renamed copy of unchanged evtol8 gets the committed table and its result
+    bit for bit; rms.json and the printed lines say which model ran; --no-cache writes nothing."""
+    monkeypatch.setenv("ALLOC_CACHE_DIR", str(tmp_path / "cache"))
+    fast = ["--n-attitude", "3", "3", "--no-figures", "--quiet"]
+
+    def run(plant: Path | str, out: str, *extra: str) -> dict:
+        assert main(["rms", "--plant", str(plant), "--out", str(tmp_path / out), *fast, *extra]) == 0
+        return json.loads((tmp_path / out / "rms.json").read_text())
+
+    nominal = run("evtol8", "nominal")
+    assert nominal["plant"]["aerodynamics"]["kind"] == "committed table"
+    renamed = tmp_path / "renamed.toml"
+    renamed.write_text(EVTOL_FILE.read_text().replace('name = "evtol8"', 'name = "renamed"'))
+    copy = run(renamed, "renamed")
+    assert copy["plant"]["aerodynamics"] == nominal["plant"]["aerodynamics"]
+    assert copy["exact"] == nominal["exact"] and copy["margin"] == nominal["margin"]
+    big = _bigfin(tmp_path)
+    first, second = run(big, "big1"), run(big, "big2")
+    assert first["plant"]["aerodynamics"]["kind"] == "built table" and second["plant"]["aerodynamics"]["kind"] == "cached table"
+    assert first["plant"]["aerodynamics"]["fingerprint"] != nominal["plant"]["aerodynamics"]["fingerprint"]
+    assert first["exact"] == second["exact"]
+    assert first["exact"]["required_scale"] < 0.5 * nominal["exact"]["required_scale"]
+    assert first["plant"]["builtin"] is None and first["plant"]["name"] == "evtol8"
+    capsys.readouterr()
+    assert main(["rms", "--plant", str(_bigfin(tmp_path, "other")), "--out", str(tmp_path / "big3"), "--no-figures",
+                 "--n-attitude", "3", "3", "--no-cache"]) == 0
+    monkeypatch.delenv("ALLOC_NO_CACHE")  # --no-cache set it for the run
+    printed = capsys.readouterr().out
+    assert "plant evtol8 (bigfin-other.toml)" in printed and "aerodynamics: table built now for this geometry" in printed
+    assert "not cached" in printed
+    assert json.loads((tmp_path / "big3" / "rms.json").read_text())["exact"] == first["exact"]
