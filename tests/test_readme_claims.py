@@ -165,12 +165,14 @@ def test_failures_writes_json_csv_and_png(tmp_path):
 
 # ============================================================================ exit status and output
 def test_trim_exits_1_when_a_point_is_left_untrimmed():
-    """README l. 56-57: exit 1 when ``trim`` left a point untrimmed (``--limits 60 60 40 --counts 2 2 2``: 4 of 8)."""
+    """README l. 56-57: exit 1 when ``trim`` left a point untrimmed (``--limits 60 60 40 --counts 2 2 2``: 8 of 8,
+    four needing a negative thrust, four a thrust beyond the rotors' limits)."""
     code, out, err = run_cli(["trim", "--limits", "60", "60", "40", "--counts", "2", "2", "2"])
     assert code == 1
     status = [line.split(",")[-1] for line in out.splitlines()[1:]]
-    assert len(status) == 8 and status.count("negative_thrust") == 4 and status.count("converged") == 4
-    assert err.strip() == "alloc: 4 of 8 points did not trim (see the status column)"
+    assert len(status) == 8 and status.count("negative_thrust") == 4 and status.count("exceeds_limits") == 4
+    assert err.strip() == ("alloc: 8 of 8 points did not trim: 4 exceeds_limits (required n_z up to 24.95 times the rotors' "
+                           "n_z_max 2.396), 4 negative_thrust (see the status, limit and limit_ratio columns)")
     assert run_cli(["trim"])[0] == 0  # the default envelope trims everywhere
 
 

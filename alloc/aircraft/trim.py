@@ -8,11 +8,15 @@ total hover thrust T (along body -z) such that
 The z equation gives T in closed form; Θ and Φ are found by a damped Newton
 iteration on the x and y equations, vectorised over all points, with a
 central-difference Jacobian.  Every point reports its residual [N] and status;
-none is dropped.
+none is dropped.  A solved balance is then held against what the rotors can
+give: the thrust T must lie in the range of total thrust the rotors produce
+with zero net moment (:func:`thrust_limits`), otherwise the point's status is
+``"exceeds_limits"`` (see :func:`trim`).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -22,7 +26,10 @@ from ..errors import InputError
 from .frames import body_from_control, flow_angles, gravity_body
 from .plant import Plant
 
-__all__ = ["AeroModel", "NoAero", "TrimResult", "aero_forces_moments", "trim", "default_aero_model"]
+__all__ = ["AeroModel", "NoAero", "TrimResult", "aero_forces_moments", "thrust_limits", "trim", "default_aero_model", "TRIM_STATUSES"]
+
+#: Every status a trim point can have, in the order the precedence rules of :func:`trim` apply them.
+TRIM_STATUSES: tuple[str, ...] = ("converged", "exceeds_limits", "negative_thrust", "not_converged")
 
 #: Newton's finite-difference step in Θ and Φ [rad].
 FD_STEP = 1e-6
@@ -131,13 +138,32 @@ class TrimResult:
     residual : ndarray, shape (n,)
         Norm of the force balance of equation 10 at the solution [N].
     status : ndarray of str, shape (n,)
-        ``"converged"``, ``"not_converged"`` or ``"negative_thrust"`` (the
-        balance needs a pull downwards, which rotors cannot give).
+        ``"converged"`` (balanced, and the rotors can give the thrust),
+        ``"exceeds_limits"`` (balanced, but the thrust lies outside what the
+        rotors give with zero net moment: :attr:`limit`, :attr:`limit_ratio`),
+        ``"negative_thrust"`` (the balance needs a pull downwards, which rotors
+        cannot give) or ``"not_converged"``.
     iterations : ndarray, shape (n,)
     alpha, beta : ndarray, shape (n,)
         Flow angles at the trim [rad].
     aero_force, aero_moment : ndarray, shape (n, 3)
         Aerodynamic force [N] and moment [N m] at the trim, body axes.
+    thrust_range : tuple of float
+        ``(T_min, T_max)`` [N]: the least and the most total thrust along body
+        -z the rotors give with zero net moment, inputs ``u_i = ω_i²`` in
+        ``[ω_min², ω_max²]``, at the plant file's tilts
+        (:func:`thrust_limits`); NaN, NaN if no input gives zero moment.
+    limit : ndarray of str, shape (n,)
+        The bound :attr:`limit_ratio` is taken against: ``"n_z_min"`` for a
+        thrust below ``T_min``, else ``"n_z_max"``; ``""`` for the
+        ``not_converged`` and ``negative_thrust`` points.
+    limit_ratio : ndarray, shape (n,)
+        Required over available thrust, ``T / T_max`` (or ``T / T_min`` where
+        ``limit`` is ``"n_z_min"``) [1]; above 1 (``n_z_max``) or below 1
+        (``n_z_min``) the point exceeds the limits.  NaN where ``limit`` is
+        ``""``; infinite when no input gives zero moment.
+    weight_n : float
+        The plant's weight m g [N], the unit of :attr:`n_z`.
     """
 
     v_control: np.ndarray
@@ -151,10 +177,89 @@ class TrimResult:
     beta: np.ndarray
     aero_force: np.ndarray
     aero_moment: np.ndarray
+    thrust_range: tuple[float, float]
+    limit: np.ndarray
+    limit_ratio: np.ndarray
+    weight_n: float
 
     @property
     def converged(self) -> np.ndarray:
+        """Where the force balance was solved with a thrust the rotors point the right way, shape (n,) bool.
+
+        Status ``"converged"`` or ``"exceeds_limits"``: the points the RMS's
+        disturbance set is built from (a disturbance exists whether or not
+        the rotors can hold it).  :attr:`trimmed` is the stricter test.
+        """
+        return (self.status == "converged") | (self.status == "exceeds_limits")
+
+    @property
+    def trimmed(self) -> np.ndarray:
+        """Where the aircraft can be trimmed: balanced and within the rotor limits (status ``"converged"``), shape (n,) bool."""
         return self.status == "converged"
+
+    @property
+    def exceeds_limits(self) -> np.ndarray:
+        """Where the balance needs a thrust outside the rotors' zero-moment range (status ``"exceeds_limits"``), shape (n,) bool."""
+        return self.status == "exceeds_limits"
+
+    @property
+    def n_z(self) -> np.ndarray:
+        """Required load factor ``T / (m g)`` [1], shape (n,) (infinite or NaN for a weightless plant)."""
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return self.thrust / self.weight_n
+
+    @property
+    def n_z_range(self) -> tuple[float, float]:
+        """``(T_min, T_max) / (m g)``: the rotors' zero-moment load-factor range [1]."""
+        lo, hi = self.thrust_range
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return float(np.float64(lo) / self.weight_n), float(np.float64(hi) / self.weight_n)
+
+
+def thrust_limits(plant: Plant) -> tuple[float, float]:
+    """The least and the most total thrust the rotors give with zero net moment [N].
+
+    Two linear programs over the inputs ``u_i = ω_i²`` in ``[ω_min², ω_max²]``
+    at the plant file's tilts: minimise and maximise the thrust along body -z,
+    ``T(u)`` (row ``n_z`` of
+    :func:`~alloc.aircraft.rotors.force_moment_matrix`), subject to zero
+    moment about the CG, ``L(u) = M(u) = N(u) = 0``.  In the hover AMS these
+    are the two ends of the n_z axis through hover (``n_z = T/(m g)``, zero
+    angular acceleration).  When the box's extreme thrust (every rotor at
+    ``ω_max``, or at ``ω_min``) already gives zero moment, as for evtol8 and
+    quad4, that is the answer, exactly (``T_max = n_rotors · k_T ω_max² ·
+    cos(tilt)`` for evtol8); otherwise HiGHS solves the linear program.
+
+    Parameters
+    ----------
+    plant : Plant
+
+    Returns
+    -------
+    (float, float)
+        ``(T_min, T_max)`` [N]; ``(nan, nan)`` if no input in the box gives
+        zero moment.
+    """
+    from .rotors import force_moment_matrix
+
+    A = force_moment_matrix(plant)  # rows T [N], L, M, N [N m] per unit u
+    lo, hi = plant.u_min, plant.u_max
+    out = []
+    for sense in (-1.0, 1.0):
+        # the box's extreme thrust without the moment condition; when it happens to give zero moment
+        # (a symmetric layout: evtol8, quad4) it is the answer, exactly, with no LP to solve
+        u = np.where(sense * A[0] >= 0, hi, lo)
+        if np.all(np.abs(A[1:] @ u) <= 1e-12 * (np.abs(A[1:]) @ np.maximum(np.abs(lo), np.abs(hi)))):
+            out.append(float(A[0] @ u))
+            continue
+        from scipy.optimize import linprog
+
+        size = float(np.max(np.abs(A) * np.maximum(np.abs(lo), np.abs(hi)))) or 1.0  # rows scaled to the set's size
+        res = linprog(-sense * A[0] / size, A_eq=A[1:] / size, b_eq=np.zeros(3), bounds=np.column_stack([lo, hi]), method="highs")
+        if res.status != 0:
+            return math.nan, math.nan
+        out.append(float(A[0] @ res.x))
+    return out[0], out[1]
 
 
 def _balance(plant: Plant, model: AeroModel, v_c: np.ndarray, phi: np.ndarray, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -174,7 +279,31 @@ def trim(
     tol_n: float = 1e-8,
     max_iter: int = 50,
 ) -> TrimResult:
-    """Trim the aircraft in hover-type flight at each air velocity (paper eq. 10).
+    """Trim the aircraft in hover-type flight at each air velocity (paper eq. 10), held against the rotor limits.
+
+    Equation 10 is a force balance: it asks the rotors for one thing, the
+    total thrust T along body -z.  A balanced point is checked against what
+    the rotors can give: T must lie in ``[T_min, T_max]``, the least and most
+    total thrust of inputs ``u_i = ω_i²`` in ``[ω_min², ω_max²]`` with zero
+    net moment (:func:`thrust_limits`; the hover AMS's n_z axis through hover,
+    ``n_z = T/(m g)``).  Zero moment, because a thrust the rotors give only
+    together with a moment of their own does not hold the trim attitude.  A
+    point outside that range has status ``"exceeds_limits"``, with
+    ``limit_ratio = T / T_max`` (or ``T / T_min`` below the range) and
+    ``limit`` naming the bound.  With ``ω_min = 0`` the ratio is also the
+    factor by which ``ω_max²`` would have to grow for the best zero-moment
+    allocation to give T (the set of zero-moment inputs in ``[0, s ω_max²]``
+    is s times that in ``[0, ω_max²]``), i.e. the required ``ω²/ω_max²`` of
+    the hardest-working rotor; for evtol8 and quad4 every rotor works equally
+    hard, so the bound is a channel (n_z), not one rotor.
+
+    The aerodynamic moment at the trim is not part of this test: the rotors
+    must cancel it too, but that is the disturbance the RMS analysis checks
+    against the AMS (:mod:`alloc.controllability.rms`, the points of kind
+    ``"trim"``), together with the attitude deviations and the maneuvers.
+
+    Statuses, by precedence: ``"not_converged"`` (residual >= ``tol_n``),
+    ``"negative_thrust"`` (T < 0), ``"exceeds_limits"``, ``"converged"``.
 
     Parameters
     ----------
@@ -191,6 +320,8 @@ def trim(
     Returns
     -------
     TrimResult
+        Every point, with its status, its limit and its ratio of required to
+        available thrust.
     """
     v = np.asarray(v_control, dtype=float)
     if v.ndim == 1:
@@ -251,6 +382,17 @@ def trim(
     v_b = np.einsum("nij,nj->ni", body_from_control(phi, theta), v)
     force, moment = aero_forces_moments(plant, model, v_b)
     _, alpha, beta = flow_angles(v_b)
-    status = np.where(norm < tol_n, "converged", "not_converged")
-    status = np.where((status == "converged") & (thrust < 0), "negative_thrust", status)
-    return TrimResult(v, phi, theta, thrust, norm, status, iterations, alpha, beta, force, moment)
+    status = np.where(norm < tol_n, "converged", "not_converged").astype(object)
+    status[(status == "converged") & (thrust < 0)] = "negative_thrust"
+    t_min, t_max = thrust_limits(plant)
+    held = status == "converged"
+    above = held & ~(thrust <= t_max)  # NaN limits (no zero-moment input): every point is above
+    below = held & ~above & (thrust < t_min)
+    limit = np.where(held, np.where(below, "n_z_min", "n_z_max"), "").astype(object)
+    ratio = np.full(n, np.nan)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio[held] = thrust[held] / t_max if t_max > 0 else np.where(above[held], np.inf, 0.0)
+        ratio[below] = thrust[below] / t_min
+    status[above | below] = "exceeds_limits"
+    return TrimResult(v, phi, theta, thrust, norm, status.astype(str), iterations, alpha, beta, force, moment,
+                      (t_min, t_max), limit.astype(str), ratio, float(plant.weight_n))

@@ -105,7 +105,10 @@ class DisturbanceSet:
         channels, as deviations from hover.
     trim : TrimResult
         Trim at every envelope boundary point (failed ones are excluded from the
-        points and listed by their status).
+        points and listed by their status).  Trims whose thrust exceeds the
+        rotor limits (status ``"exceeds_limits"``) stay in: the disturbance at
+        that airspeed exists whether or not the rotors can hold it, and the
+        AMS comparison is what judges the rotors.
     hull : PointHull
     seconds : dict of str to float
     v_control : ndarray, shape (p, 3)
@@ -404,8 +407,50 @@ class RMSResult(GridMetrics):
             for i in np.flatnonzero(~tr.converged)
         ]
 
+    def limit_exceeding_trims(self) -> list[dict[str, object]]:
+        """The envelope points whose trim needs a thrust outside the rotors' zero-moment range.
+
+        Status ``"exceeds_limits"`` (:func:`~alloc.aircraft.trim.trim`): the
+        force balance is solved, but the thrust it needs lies outside
+        ``[T_min, T_max]``, what the rotors give with zero net moment.  These
+        points stay in the disturbance set (the disturbance exists whether
+        or not the rotors can hold it); this list only says which they are.
+
+        Returns
+        -------
+        list of dict
+            One per such point, in envelope order: ``v_control`` [m/s],
+            ``status``, ``thrust_N``, ``n_z`` (required, T/(m g)), ``limit``
+            (``"n_z_max"`` or ``"n_z_min"``) and ``ratio`` (required over
+            available; None when nothing is available).
+        """
+        tr = self.disturbance.trim
+        n_z = tr.n_z
+        return [
+            {"v_control": tr.v_control[i].tolist(), "status": str(tr.status[i]), "thrust_N": float(tr.thrust[i]),
+             "n_z": _finite_or_none(float(n_z[i])), "limit": str(tr.limit[i]), "ratio": _finite_or_none(float(tr.limit_ratio[i]))}
+            for i in np.flatnonzero(tr.exceeds_limits)
+        ]
+
+    def trim_limits_dict(self) -> dict[str, object]:
+        """JSON-ready rotor limits of the trim: the zero-moment thrust [N] and load-factor range and what they mean."""
+        tr = self.disturbance.trim
+        return {"thrust_N": [_finite_or_none(float(x)) for x in tr.thrust_range],
+                "n_z": [_finite_or_none(x) for x in tr.n_z_range],
+                "definition": ("a trim exceeds the limits when the thrust T its force balance (eq. 10) needs lies outside "
+                               "[T_min, T_max], the least and most total thrust of rotor inputs omega^2 in "
+                               "[omega_min^2, omega_max^2] with zero net moment (the AMS's n_z axis through hover); "
+                               "ratio = T / T_max (T / T_min below the range). Such points stay in the disturbance set: "
+                               "the disturbance exists whether or not the rotors can hold it")}
+
     def to_dict(self) -> dict[str, object]:
-        """JSON-ready summary (``rms.json``): settings, grid metrics, verdict, worst directions; SI units."""
+        """JSON-ready summary (``rms.json``): settings, grid metrics, verdict, worst directions; SI units.
+
+        Beside ``failed_trims`` (left out of the disturbance set):
+        ``n_trims_exceeding_limits`` and ``trims_exceeding_limits``
+        (:meth:`limit_exceeding_trims`, kept in the set) and ``trim_limits``
+        (:meth:`trim_limits_dict`, with its definition).
+        """
         tr = self.disturbance.trim
         return {
             "plant": self.plant_name,
@@ -416,6 +461,9 @@ class RMSResult(GridMetrics):
             "n_disturbance_points": int(self.disturbance.points.shape[0]),
             "n_trim_points": int(tr.status.size),
             "failed_trims": self.failed_trims(),
+            "n_trims_exceeding_limits": int(np.count_nonzero(tr.exceeds_limits)),
+            "trims_exceeding_limits": self.limit_exceeding_trims(),
+            "trim_limits": self.trim_limits_dict(),
             "mean_margin": self.mean_margin,
             "min_margin": self.min_margin,
             "failure_percent": self.failure_percent,

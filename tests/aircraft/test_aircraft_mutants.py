@@ -32,7 +32,9 @@ from alloc.errors import InputError, ShapeError
 QUAD = load_plant("quad4")
 EVTOL = load_plant("evtol8")
 AERO = Aero(0.1, 0.8, 0.25, None, None, None, None, ())
-NO_G = replace(QUAD, g_m_s2=0.0, aero=AERO)
+# g = 0 makes the trims need (about) zero thrust; idle at omega = 0 keeps that within the rotor limits
+# (quad4's omega_min of 50 rad/s would give a least thrust of 0.133 N: status exceeds_limits)
+NO_G = replace(QUAD, g_m_s2=0.0, aero=AERO, omega_min_rad_s=0.0)
 QS = 0.5 * 1.225 * 64.0 * 0.1  # 3.92 N at V = 8 m/s
 V8 = [[8.0, 0.0, 0.0]]
 
