@@ -7,8 +7,11 @@ q̇_max = 90 °/s² and ṙ_max = 30 °/s².
 
 from __future__ import annotations
 
+import datetime
+import json
 import math
 import os
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -175,6 +178,116 @@ class Requirements:
         }
 
 
+#: How each kind of value is named in a message, by its TOML type.
+_TYPE_NAMES: tuple[tuple[type, str], ...] = ((bool, "a boolean"), (str, "text"), (list, "an array"), (dict, "a table"),
+                                             (datetime.date, "a date"), (datetime.time, "a time"))
+
+
+def _written(value: object) -> str:
+    """A value parsed from TOML, written back as TOML writes it (``"20"``, ``true``, ``[1, 2.5]``, ``nan``, ``-inf``)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return json.dumps(value, ensure_ascii=False)
+    if isinstance(value, float):
+        if math.isnan(value):
+            return "-nan" if math.copysign(1.0, value) < 0 else "nan"
+        if math.isinf(value):
+            return "inf" if value > 0 else "-inf"
+        return repr(value)
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, list):
+        return "[" + ", ".join(_written(v) for v in value) + "]"
+    if isinstance(value, dict):
+        return "{ " + ", ".join(f"{k} = {_written(v)}" for k, v in value.items()) + " }" if value else "{}"
+    return value.isoformat() if hasattr(value, "isoformat") else repr(value)  # TOML dates and times
+
+
+def _is_number(value: object) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+class _File:
+    """Reads one requirements file's values as written: each check names the file, the key, the value and what is expected.
+
+    Numbers are never converted from text, booleans or arrays; integers are
+    never truncated from floats; every message quotes the value in the
+    file's units (deg, deg/s², m/s), before anything is converted to SI.
+    """
+
+    def __init__(self, path: Path) -> None:
+        self.source = str(path)
+
+    def error(self, key: str, expected: str, value: object, unit: str = "", *, kind: str = "number") -> DataFileError:
+        """The one message about ``key`` = ``value``: what it must be, and what the file has.
+
+        ``kind`` is what the key takes (``"number"``, ``"array"``, ``"text"``,
+        ``"table"``).  A value of that kind is quoted as it is, numbers with
+        their ``unit`` (an array's too, if it holds only numbers); a value of
+        another kind with what it is (``"20" (text)``, ``true (a boolean)``).
+        """
+        got = _written(value)
+        found = "a number" if _is_number(value) else next((name for t, name in _TYPE_NAMES if isinstance(value, t)), None)
+        takes = {"number": "a number", "array": "an array", "text": "text", "table": "a table"}[kind]
+        if found == takes:
+            if unit and (kind == "number" or (kind == "array" and all(_is_number(v) for v in value))):  # type: ignore[union-attr]
+                got += f" {unit}"
+        elif found is not None:
+            got += f" ({found})"
+        return DataFileError(f"requirements file {self.source!r}: {key} must be {expected}; got {got}")
+
+    def table(self, raw: dict, name: str, keys: tuple[str, ...]) -> dict:
+        """The table ``[name]`` (empty when the file has none), with no keys but ``keys``."""
+        t = raw.get(name, {})
+        if not isinstance(t, dict):
+            raise self.error(name, f"a table [{name}] of {', '.join(keys)}", t, kind="table")
+        bad = sorted(set(t) - set(keys))
+        if bad:
+            raise DataFileError(f"requirements file {self.source!r}: {name}.{bad[0]} is not a known key (known: {', '.join(sorted(keys))})")
+        return t
+
+    def number(self, key: str, value: object, unit: str, *, minimum: float, strict: bool) -> float:
+        """A finite number ``> minimum`` (``strict``) or ``>= minimum``, in the file's ``unit`` ("" for n_z)."""
+        bound = f"greater than {minimum:g}" if strict else f"at least {minimum:g}"
+        expected = f"a number of {unit}, {bound}" if unit else f"a number, {bound}"
+        if not _is_number(value) or not math.isfinite(value) or not (value > minimum if strict else value >= minimum):
+            raise self.error(key, expected, value, unit)
+        return float(value)
+
+    def integer(self, key: str, value: object, *, minimum: int) -> int:
+        """An integer (not a float, however round) ``>= minimum``."""
+        if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+            raise self.error(key, f"an integer, at least {minimum}", value)
+        return value
+
+    def numbers(self, key: str, value: object, length: int, unit: str, *, check: Callable[[list], bool], expected: str) -> list[float]:
+        """An array of ``length`` finite numbers (in ``unit``) that passes ``check``."""
+        what = f"an array of {length} numbers of {unit}, {expected}"
+        if (not isinstance(value, list) or len(value) != length or not all(_is_number(v) and math.isfinite(v) for v in value)
+                or not check(value)):
+            raise self.error(key, what, value, unit, kind="array")
+        return [float(v) for v in value]
+
+    def integers(self, key: str, value: object, length: int, *, minimum: int, expected: str = "") -> tuple[int, ...]:
+        """An array of ``length`` integers, each ``>= minimum``."""
+        what = f"an array of {length} integers, each at least {minimum}{expected}"
+        if (not isinstance(value, list) or len(value) != length
+                or not all(isinstance(v, int) and not isinstance(v, bool) and v >= minimum for v in value)):
+            raise self.error(key, what, value, kind="array")
+        return tuple(value)
+
+    def choice(self, key: str, value: object, options: tuple[str, ...]) -> str:
+        """One of ``options`` (text)."""
+        if not isinstance(value, str) or value not in options:
+            raise self.error(key, " or ".join(json.dumps(o) for o in options), value, kind="text")
+        return value
+
+
+#: The unit of each channel's scale and maneuver limit in a requirements file.
+_FILE_UNITS: dict[str, str] = {"n_z": "", "p_dot": "deg/s²", "q_dot": "deg/s²", "r_dot": "deg/s²"}
+
+
 def load_requirements(path: str | os.PathLike[str]) -> Requirements:
     """Read a requirements TOML file (all tables optional; missing keys keep the paper's defaults).
 
@@ -188,6 +301,14 @@ def load_requirements(path: str | os.PathLike[str]) -> Requirements:
         [scales]     n_z = 2, p_dot = 1000, q_dot = 1000, r_dot = 120      # deg/s^2 for rates
         [maneuver]   n_z = 0.3058, p_dot = 90, q_dot = 90, r_dot = 30      # Δn_z in 1, deg/s^2
 
+    Values are read as written, never coerced (docs/conventions.md): text,
+    booleans or arrays where a number belongs, a float where an integer
+    belongs, NaN and infinities are refused.  Every value is checked in the
+    file's units before it is converted; a refusal is one message naming
+    the file, the key (``maneuver.r_dot``), the value as TOML writes it and
+    what is expected, e.g. ``requirements file 'r.toml': maneuver.r_dot must
+    be a number of deg/s², greater than 0; got -5.0 deg/s²``.
+
     Parameters
     ----------
     path : str or path-like
@@ -196,19 +317,23 @@ def load_requirements(path: str | os.PathLike[str]) -> Requirements:
     Returns
     -------
     Requirements
-        Angles and rates converted to radians.
+        Angles [rad] and rates [rad/s²] converted to SI.
 
     Raises
     ------
     DataFileError
-        An unreadable file, an unknown key or a value of the wrong type.
+        An unreadable file, an unknown key, or a value of the wrong type or
+        range (named with the file and the key).
     InputError
-        Values that do not validate (the message names the file).
+        Values that do not fit together (e.g. too many points for the
+        memory); the message names the file.
     """
+    from ..aircraft.channels import CHANNELS
     from ..runtime.files import read_toml
 
     path = Path(path)
     raw = read_toml(path, "requirements")
+    f = _File(path)
     known = {"channels", "envelope", "attitude", "directions", "scales", "maneuver", "description"}
     unknown = sorted(set(raw) - known)
     if unknown:
@@ -216,57 +341,61 @@ def load_requirements(path: str | os.PathLike[str]) -> Requirements:
     base = Requirements()
     changes: dict[str, object] = {}
 
-    def table(name: str, keys: set[str]) -> dict:
-        t = raw.get(name, {})
-        if not isinstance(t, dict):
-            raise DataFileError(f"requirements file {str(path)!r}: {name} must be a table")
-        bad = sorted(set(t) - keys)
-        if bad:
-            raise DataFileError(f"requirements file {str(path)!r}: {name}.{bad[0]} is not a known key (known: {', '.join(sorted(keys))})")
-        return t
+    if "description" in raw and not isinstance(raw["description"], str):
+        raise f.error("description", "text", raw["description"], kind="text")
+    channels = base.channels
+    if "channels" in raw:
+        value = raw["channels"]
+        names = ", ".join(CHANNELS)
+        if (not isinstance(value, list) or not 2 <= len(value) <= len(CHANNELS) or not all(isinstance(c, str) for c in value)
+                or not set(value) <= set(CHANNELS) or len(set(value)) != len(value)):
+            raise f.error("channels", f"an array of 2 to {len(CHANNELS)} distinct channel names from {names}", value, kind="array")
+        channels = changes["channels"] = tuple(value)
 
+    env = f.table(raw, "envelope", ("shape", "limits_m_s", "counts"))
+    if "shape" in env:
+        changes["envelope"] = f.choice("envelope.shape", env["shape"], ("cuboid", "ellipsoid"))
+    if "limits_m_s" in env:
+        changes["velocity_limits_m_s"] = tuple(f.numbers("envelope.limits_m_s", env["limits_m_s"], 3, "m/s",
+                                                         check=lambda v: all(x > 0 for x in v), expected="each greater than 0"))
+    if "counts" in env:
+        changes["velocity_counts"] = f.integers("envelope.counts", env["counts"], 3, minimum=2, expected=" (n_u, n_v, n_w)")
+
+    att = f.table(raw, "attitude", ("phi_deg", "theta_deg", "overshoot_phi_deg", "overshoot_theta_deg", "n_phi", "n_theta"))
+    for key, target in (("phi_deg", "phi_range_rad"), ("theta_deg", "theta_range_rad")):
+        if key in att:
+            lo_hi = f.numbers(f"attitude.{key}", att[key], 2, "deg", check=lambda v: v[0] <= v[1] and max(abs(v[0]), abs(v[1])) < 90,
+                              expected="ordered (min, max), each strictly between -90 and 90")
+            changes[target] = tuple(math.radians(x) for x in lo_hi)
+    for key, target in (("overshoot_phi_deg", "overshoot_phi_rad"), ("overshoot_theta_deg", "overshoot_theta_rad")):
+        if key in att:
+            changes[target] = math.radians(f.number(f"attitude.{key}", att[key], "deg", minimum=0.0, strict=False))
+    for key in ("n_phi", "n_theta"):
+        if key in att:
+            changes[key] = f.integer(f"attitude.{key}", att[key], minimum=1)
+
+    dirs = f.table(raw, "directions", ("kind", "n_beta", "n_uniform", "seed"))
+    if "kind" in dirs:
+        changes["directions"] = f.choice("directions.kind", dirs["kind"], ("grid", "uniform"))
+    if "n_beta" in dirs:
+        changes["n_beta"] = f.integers("directions.n_beta", dirs["n_beta"], len(channels) - 1, minimum=1,
+                                       expected=f" (one per angle for {len(channels)} channels)")
+    if "n_uniform" in dirs:
+        changes["n_uniform"] = f.integer("directions.n_uniform", dirs["n_uniform"], minimum=1)
+    if "seed" in dirs:
+        changes["seed"] = f.integer("directions.seed", dirs["seed"], minimum=0)
+
+    for name in ("scales", "maneuver"):
+        t = f.table(raw, name, CHANNELS)
+        merged = dict(getattr(base, name))
+        for c, v in t.items():
+            value = f.number(f"{name}.{c}", v, _FILE_UNITS[c], minimum=0.0, strict=True)
+            merged[c] = value if c == "n_z" else math.radians(value)
+        changes[name] = merged
     try:
-        if "channels" in raw:
-            changes["channels"] = tuple(raw["channels"])
-        env = table("envelope", {"shape", "limits_m_s", "counts"})
-        if "shape" in env:
-            changes["envelope"] = env["shape"]
-        if "limits_m_s" in env:
-            changes["velocity_limits_m_s"] = tuple(float(x) for x in env["limits_m_s"])
-        if "counts" in env:
-            changes["velocity_counts"] = tuple(int(x) for x in env["counts"])
-        att = table("attitude", {"phi_deg", "theta_deg", "overshoot_phi_deg", "overshoot_theta_deg", "n_phi", "n_theta"})
-        if "phi_deg" in att:
-            changes["phi_range_rad"] = tuple(math.radians(float(x)) for x in att["phi_deg"])
-        if "theta_deg" in att:
-            changes["theta_range_rad"] = tuple(math.radians(float(x)) for x in att["theta_deg"])
-        for key, target in (("overshoot_phi_deg", "overshoot_phi_rad"), ("overshoot_theta_deg", "overshoot_theta_rad")):
-            if key in att:
-                changes[target] = math.radians(float(att[key]))
-        for key in ("n_phi", "n_theta"):
-            if key in att:
-                changes[key] = att[key]
-        dirs = table("directions", {"kind", "n_beta", "n_uniform", "seed"})
-        if "kind" in dirs:
-            changes["directions"] = dirs["kind"]
-        if "n_beta" in dirs:
-            changes["n_beta"] = tuple(int(x) for x in dirs["n_beta"])
-        for key in ("n_uniform", "seed"):
-            if key in dirs:
-                changes[key] = dirs[key]
-        for name, target in (("scales", "scales"), ("maneuver", "maneuver")):
-            t = table(name, {"n_z", "p_dot", "q_dot", "r_dot"})
-            merged = dict(getattr(base, target))
-            for c, v in t.items():
-                merged[c] = float(v) if c == "n_z" else math.radians(float(v))
-            changes[target] = merged
         return replace(base, **changes)  # type: ignore[arg-type]
-    except DataFileError:
-        raise
-    except (TypeError, ValueError) as exc:
-        if isinstance(exc, InputError):
-            raise InputError(f"requirements file {str(path)!r}: {exc}") from None
-        raise DataFileError(f"requirements file {str(path)!r}: a value has the wrong type ({exc})") from None
+    except InputError as exc:  # values that do not fit together (the memory they need)
+        raise InputError(f"requirements file {str(path)!r}: {exc}") from None
 
 
 def requirements_for(
