@@ -28,7 +28,7 @@ from .plant import Plant
 
 __all__ = ["AeroModel", "NoAero", "TrimResult", "aero_forces_moments", "thrust_limits", "trim", "default_aero_model", "TRIM_STATUSES"]
 
-#: Every status a trim point can have, in the order the precedence rules of :func:`trim` apply them.
+#: Every status a trim point can have, from trimmed to the balance not solved (:func:`trim` gives the last that applies).
 TRIM_STATUSES: tuple[str, ...] = ("converged", "exceeds_limits", "negative_thrust", "not_converged")
 
 #: Newton's finite-difference step in Θ and Φ [rad].
