@@ -16,6 +16,7 @@ from ..controllability.design_set import (
 from ._common import (
     REPORT_UNITS_NOTE,
     above_one,
+    builtin_name,
     executor_args,
     load_plant_arg,
     output_args,
@@ -165,8 +166,7 @@ def design_files(plant, study: DesignStudy, args: argparse.Namespace) -> dict[st
 
     if not plant.source:
         return {}
-    record = plant_record(plant, aero)
-    origin = record["builtin"] or record["file"]
+    origin = builtin_name(plant) or plant.source
     out = {}
     for name, tilts in study.designs.items():
         pt = study.points[name]

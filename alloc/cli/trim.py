@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..errors import AllocError
-from ._common import check_rows_output, plant_arg, rows_output
+from ._common import check_rows_output, load_plant_arg, plant_arg, plant_record, rows_output
 
 if TYPE_CHECKING:
     from ..aircraft.trim import TrimResult
@@ -61,12 +61,11 @@ def run(args: argparse.Namespace) -> int:
     from ..aircraft import (
         cuboid_boundary_points,
         ellipsoid_boundary_points,
-        load_plant,
         trim,
     )
 
     check_rows_output(args.out, "csv")  # a bad --out is refused before any work
-    plant = load_plant(args.plant)
+    plant, aero = load_plant_arg(args)
     lim = np.array(args.limits)
     if np.any(lim <= 0):
         raise AllocError(f"--limits must be positive; got {args.limits}")
@@ -90,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
         "residual_N": r.residual,
         "status": r.status,
     }
-    rows_output(args.out, columns, "csv")
+    rows_output(args.out, columns, "csv", extra={"plant": plant_record(plant, aero)})
     bad = int(np.count_nonzero(~r.trimmed))
     if bad:
         print(f"alloc: {_summary(r)}", file=sys.stderr)

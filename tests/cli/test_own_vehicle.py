@@ -160,7 +160,7 @@ def test_the_aerodynamics_follow_the_geometry_and_every_report_says_which_ran(tm
     renamed.write_text(EVTOL_FILE.read_text().replace('name = "evtol8"', 'name = "renamed"'))
     copy = run(renamed, "renamed")
     assert copy["plant"]["aerodynamics"] == nominal["plant"]["aerodynamics"]
-    assert copy["exact"] == nominal["exact"] and copy["margin"] == nominal["margin"]
+    assert copy["exact"] == nominal["exact"] and copy["worst_direction"] == nominal["worst_direction"]
     big = _bigfin(tmp_path)
     first, second = run(big, "big1"), run(big, "big2")
     assert first["plant"]["aerodynamics"]["kind"] == "built table" and second["plant"]["aerodynamics"]["kind"] == "cached table"
@@ -173,6 +173,6 @@ def test_the_aerodynamics_follow_the_geometry_and_every_report_says_which_ran(tm
                  "--n-attitude", "3", "3", "--no-cache"]) == 0
     monkeypatch.delenv("ALLOC_NO_CACHE")  # --no-cache set it for the run
     printed = capsys.readouterr().out
-    assert "plant evtol8 (bigfin-other.toml)" in printed and "aerodynamics: table built now for this geometry" in printed
+    assert "plant other (bigfin-other.toml)" in printed and "aerodynamics: table built now for this geometry" in printed
     assert "not cached" in printed
     assert json.loads((tmp_path / "big3" / "rms.json").read_text())["exact"] == first["exact"]
