@@ -579,6 +579,8 @@ def plot_design_sweep(
     if log:
         ax.set_yscale("log")
     ax.grid(alpha=0.3)
+    if log and marks:
+        _sweep_zoom(ax, angles_deg, cost, infeasible, marks)
     ax2 = ax.twinx()
     ax2.plot(angles_deg, condition, color="C2", lw=1.4, ls="--", label=condition_label)
     ax2.axhline(condition_limit, color="C2", lw=0.8, ls=":")
@@ -592,6 +594,31 @@ def plot_design_sweep(
     plt.close(fig)
 
 
+def _sweep_zoom(ax, angles_deg: np.ndarray, cost: np.ndarray, infeasible: np.ndarray, marks: dict[str, tuple[float, float]]) -> None:
+    """An inset on a linear axis around the marked designs: on the log axis a spike (hover nearly lost) flattens
+    the minimum out of sight."""
+    marked = np.array([a for a, _ in marks.values()], dtype=float)
+    lo, hi = float(np.min(marked)) - 6.0, float(np.max(marked)) + 6.0
+    window = (angles_deg >= lo) & (angles_deg <= hi) & np.isfinite(cost)
+    if np.count_nonzero(window) < 3:
+        return
+    y = cost[window]
+    top = min(float(np.max(y)), float(np.min(y)) + 4.0 * max(float(np.ptp([c for _, c in marks.values()])), 1e-9 * abs(float(np.min(y)))))
+    inset = ax.inset_axes([0.40, 0.52, 0.36, 0.40])
+    inset.plot(angles_deg[window], y, color="C0", lw=1.4)
+    shade = window & infeasible
+    if np.any(shade):
+        inset.fill_between(angles_deg, float(np.min(y)), top, where=shade, color="0.85", step="mid")
+    for (_, (a, c)), style in zip(marks.items(), ("o", "*", "s", "D")):
+        inset.plot([a], [c], style, ms=9 if style == "*" else 6, color="C3" if style == "*" else "C1")
+    pad = 0.05 * (top - float(np.min(y)))
+    inset.set_ylim(float(np.min(y)) - pad, top + pad)
+    inset.set_xlim(lo, hi)
+    inset.tick_params(labelsize=7)
+    inset.set_title("near the designs (linear)", fontsize=8)
+    inset.grid(alpha=0.3)
+
+
 def plot_design_sections(sections: list[dict[str, object]], path: str | os.PathLike[str], *, title: str) -> None:
     """RMS and the AMS of several designs in each channel-pair plane (the paper's figures 8, 12, 14, 15).
 
@@ -603,6 +630,8 @@ def plot_design_sections(sections: list[dict[str, object]], path: str | os.PathL
         The PNG to write.
     title : str
     """
+    from matplotlib.ticker import MaxNLocator
+
     plt = _pyplot()
     n = len(sections)
     rows, cols = (2, 3) if n > 3 else (1, n)
@@ -624,6 +653,7 @@ def plot_design_sections(sections: list[dict[str, object]], path: str | os.PathL
         ax.axvline(0, color="0.7", lw=0.6)
         ax.set_xlabel(li)
         ax.set_ylabel(lj)
+        ax.xaxis.set_major_locator(MaxNLocator(nbins=5))  # five-digit tick labels (quad4's °/s²) must not overlap
         ax.grid(alpha=0.3)
     for ax in list(axes.flat)[n:]:
         ax.axis("off")
