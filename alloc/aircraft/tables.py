@@ -427,7 +427,7 @@ def write_table(
     model_parameters : dict
         JSON-serialisable parameters, e.g. :attr:`BuildUpModel.parameters`.
     command : str
-        The command that regenerates the files (e.g. ``alloc aero build --plant evtol8``).
+        The command that regenerates the files (e.g. ``alloc aero build --plant evtol8 --out data/aero``).
 
     Raises
     ------

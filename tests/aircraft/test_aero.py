@@ -29,7 +29,7 @@ from alloc.errors import DataFileError, InputError
 from conftest import assert_table_metadata_matches, assert_tables_close
 
 DATA = Path(__file__).resolve().parents[2] / "data" / "aero"
-COMMAND = "alloc aero build --plant evtol8"
+COMMAND = "alloc aero build --plant evtol8 --out data/aero"
 C_F, C_N90, C_DC = 0.0074, 1.98, 1.2
 ODD = [1, 3, 5]  # CY, Cl, Cn
 EVEN = [0, 2, 4]  # CX, CZ, Cm
@@ -297,7 +297,7 @@ def test_write_load_round_trip_is_exact(plant, model, tmp_path):
 
 
 def test_regenerating_gives_the_committed_table(plant, tmp_path):
-    """``alloc aero build --plant evtol8`` = build_table + write_table with the defaults: the committed grid and
+    """``alloc aero build --plant evtol8 --out data/aero`` = build_table + write_table with the defaults: the committed grid and
     metadata exactly, the coefficients to TABLE_ULPS ulp of each column (their last bits are the platform's libm)."""
     write_table(
         build_table(plant),

@@ -19,11 +19,32 @@ from conftest import assert_table_metadata_matches, assert_tables_close
 DATA = Path(__file__).resolve().parents[2] / "data" / "aero"
 
 
-def test_aero_build_regenerates_the_committed_tables(tmp_path, capsys):
-    """The grid and metadata exactly, the coefficients to a few ulp (conftest.TABLE_ULPS)."""
-    assert main(["aero", "build", "--plant", "evtol8", "--out", str(tmp_path)]) == 0
-    assert_tables_close(tmp_path / "evtol8.csv", DATA / "evtol8.csv")
-    assert_table_metadata_matches(tmp_path / "evtol8.json", DATA / "evtol8.json")
+def test_aero_build_regenerates_the_committed_tables(tmp_path, monkeypatch, capsys):
+    """The grid and metadata exactly, the coefficients to a few ulp (conftest.TABLE_ULPS), with the command the JSON
+    records (run from a folder standing in for the repository root)."""
+    monkeypatch.chdir(tmp_path)
+    assert main(["aero", "build", "--plant", "evtol8", "--out", "data/aero"]) == 0
+    assert_tables_close(tmp_path / "data/aero/evtol8.csv", DATA / "evtol8.csv")
+    assert_table_metadata_matches(tmp_path / "data/aero/evtol8.json", DATA / "evtol8.json")
+
+
+def test_aero_build_writes_aero_out_by_default_and_never_overwrites_another_geometry(tmp_path, monkeypatch, capsys):
+    """Without --out the tables go to ./aero-out (never into a checkout's data/aero); a plant of the same name and
+    other aerodynamics is refused where the first one's table lies, and that table is left as it was."""
+    monkeypatch.chdir(tmp_path)
+    assert main(["aero", "build", "--plant", "evtol8"]) == 0
+    first = (tmp_path / "aero-out" / "evtol8.csv").read_bytes()
+    bigger = tmp_path / "bigfin.toml"
+    text = (DATA.parent / "plants" / "evtol8.toml").read_text()
+    bigger.write_text(text.replace("[aero.vertical_tail]\narea_m2 = 0.12", "[aero.vertical_tail]\narea_m2 = 0.60"))
+    capsys.readouterr()
+    assert main(["aero", "build", "--plant", str(bigger)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "holds the table of another geometry" in err and "nothing was written" in err
+    assert (tmp_path / "aero-out" / "evtol8.csv").read_bytes() == first
+    assert main(["aero", "build", "--plant", str(bigger), "--out", "mine"]) == 0  # elsewhere it is written
+    assert (tmp_path / "mine" / "evtol8.csv").read_bytes() != first
+
     assert "145 x 73 grid" in capsys.readouterr().out
 
 
