@@ -53,3 +53,46 @@ def test_secondary_keys_decide_within_a_tie_and_ranks_group_from_the_smallest():
     assert tie_ranks([0.0, 1.0, 1.0 + 0.5 * TIE_RTOL, np.nan, -np.inf, np.inf]).tolist() == [1, 2, 2, 4, 0, 3]
     with pytest.raises(ValueError, match="same length"):
         tolerant_order([1.0, 2.0], [1.0])
+
+
+def test_the_binding_facet_and_the_worst_direction_do_not_follow_the_last_bits():
+    """evtol8 is mirror-symmetric: its binding facet has a twin and its worst direction a mirror image.  Rounding
+    noise of 16 ulp on every disturbance point (another BLAS or libm) leaves the reported facet, its twins and the
+    searched direction where they were; the reported ones are the first facet in facet order and the
+    lexicographically smallest direction."""
+    from alloc.aircraft import load_plant
+    from alloc.controllability.containment import exact_containment, worst_margin_direction
+    from alloc.controllability.requirements import Requirements
+    from alloc.controllability.rms import analyse
+    from alloc.geometry.hull import PointHull
+
+    res = analyse(load_plant("evtol8"), Requirements(n_phi=3, n_theta=3, n_beta=(6, 6, 12)))
+    req = res.requirements
+    w = [req.maneuver[c] for c in res.channels]
+    base = exact_containment(res.ams, res.disturbance.points, w).required_binding
+    assert base.tied_facets and base.facet < min(base.tied_facets)
+    for seed in range(6):
+        rng = np.random.default_rng(seed)
+        points = res.disturbance.points * (1 + 16 * np.finfo(float).eps * rng.uniform(-1, 1, res.disturbance.points.shape))
+        noisy = exact_containment(res.ams, points, w).required_binding
+        assert (noisy.facet, noisy.tied_facets) == (base.facet, base.tied_facets), seed
+    scales = [req.scales[c] for c in res.channels]
+    d0 = worst_margin_direction(res.ams, res.disturbance.hull, w, scales, n_start=4000)
+    d1 = worst_margin_direction(res.ams, PointHull(points, np.zeros(res.ams.k)), w, scales, n_start=4000)
+    np.testing.assert_allclose(d1.direction, d0.direction, atol=1e-6)
+    mirror = d0.direction * np.array([1.0 if c in ("n_z", "q_dot") else -1.0 for c in res.channels])
+    assert tuple(np.round(d0.direction, 6)) <= tuple(np.round(mirror, 6))  # the smaller of the pair is reported
+
+
+def test_tied_search_results_give_the_lexicographically_smallest_direction_whatever_their_order():
+    from alloc.controllability.containment import _canonical_worst
+
+    a = np.array([-0.0468, -0.2251, 0.8259, 0.5148])
+    b = a * np.array([1.0, -1.0, 1.0, -1.0])  # its mirror image
+    eps = np.finfo(float).eps
+    for first, second in ((a, b), (b, a)):
+        for tiny in (-4 * eps, 0.0, 4 * eps):
+            got = _canonical_worst([(-0.4, second), (-0.4248 + tiny, first), (-0.4248, second)])
+            assert np.array_equal(got, a)  # p_dot -0.2251 < +0.2251
+    # a margin lower by more than the search's tie tolerance wins whatever its direction
+    assert np.array_equal(_canonical_worst([(-0.4248, a), (-0.4248 - 1e-6, b)]), b)
