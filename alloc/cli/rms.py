@@ -184,8 +184,9 @@ def verdict_lines(res) -> list[str]:
         lines.append(f"  binding case: facet {b.facet}{twins}, disturbance point {b.point_index} ({where}){corner}")
     d = ", ".join(f"{c} {v:+.4f}" for c, v in zip(res.channels, wd.direction))
     m = wd.margin if math.isfinite(wd.margin) else float("-inf")
+    twins = "" if not len(wd.tied_directions) else f"; tied with {len(wd.tied_directions)} other direction(s) (rms.json: worst_direction.tied_directions)"
     lines.append(f"worst direction (searched, grid-free): m = {m:.4f} along ({d}); "
-                 f"a_D {wd.a_disturbance:.4g}, a_M {wd.a_maneuver:.4g}, a_AMS {wd.a_attainable:.4g}")
+                 f"a_D {wd.a_disturbance:.4g}, a_M {wd.a_maneuver:.4g}, a_AMS {wd.a_attainable:.4g}{twins}")
     lines.append(f"grid_controllable (eq. 31 on {res.n_directions:,} {res.direction_kind} directions, sampled): "
                  f"{'yes' if res.grid_controllable else 'no'}")
     return lines

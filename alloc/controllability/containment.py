@@ -40,7 +40,7 @@ angular accelerations in rad/s²).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -711,6 +711,11 @@ class WorstDirection:
         The smallest margin among the dense start directions (before refinement).
     n_starts : int
         Number of start directions (uniform plus given).
+    tied_directions : ndarray, shape (t, k)
+        Other directions the search found with the same margin (within 1e-9
+        relative): a mirror-symmetric set's twin of the reported one (which is
+        the lexicographically smallest of them, :mod:`alloc._ties`); unit
+        vectors, t = 0 when none tied.
     """
 
     direction: np.ndarray
@@ -721,6 +726,7 @@ class WorstDirection:
     n_evaluations: int
     start_margin: float
     n_starts: int
+    tied_directions: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
 
     @property
     def a_required(self) -> float:
@@ -746,6 +752,8 @@ class WorstDirection:
             "n_evaluations": int(self.n_evaluations),
             "start_margin": _finite_or_none(self.start_margin),
             "n_starts": int(self.n_starts),
+            "tied_directions": [dict(zip(channels, map(float, t))) if channels is not None else [float(v) for v in t]
+                                for t in self.tied_directions],
         }
 
 
@@ -813,6 +821,11 @@ def _snap_to_vertex(hn: np.ndarray, hb: np.ndarray, size: float, d: np.ndarray) 
 
 
 def _canonical_worst(candidates: list[tuple[float, np.ndarray]]) -> np.ndarray:
+    """The reported worst direction of :func:`_worst_and_twins`."""
+    return _worst_and_twins(candidates)[0]
+
+
+def _worst_and_twins(candidates: list[tuple[float, np.ndarray]]) -> tuple[np.ndarray, list[np.ndarray]]:
     """The candidate of smallest margin; among margins tied within SEARCH_TIE_RTOL, the lexicographically smallest direction.
 
     Mirror-symmetric sets have worst directions in mirror pairs whose margins
@@ -820,12 +833,14 @@ def _canonical_worst(candidates: list[tuple[float, np.ndarray]]) -> np.ndarray:
     are compared component by component in channel order, components within
     1e-6 of each other counting as equal (both are unit vectors found by the
     same search); the first component that differs decides, smaller first.
+    Returns the chosen direction and the other tied ones (distinct by more
+    than 1e-6 in some component), its twins.
     """
     margins = np.array([c[0] for c in candidates])
     finite = np.isfinite(margins)
     best = float(np.min(margins))
     if not np.isfinite(best):
-        return candidates[int(np.argmin(margins))][1]
+        return candidates[int(np.argmin(margins))][1], []
     tied = [c[1] for c, ok in zip(candidates, finite) if ok and c[0] - best <= SEARCH_TIE_RTOL * max(abs(best), 1.0)]
 
     def key_less(a: np.ndarray, b: np.ndarray) -> bool:
@@ -838,7 +853,11 @@ def _canonical_worst(candidates: list[tuple[float, np.ndarray]]) -> np.ndarray:
     for cand in tied[1:]:
         if key_less(cand, chosen):
             chosen = cand
-    return chosen
+    twins: list[np.ndarray] = []
+    for cand in tied:
+        if np.max(np.abs(cand - chosen)) > 1e-6 and all(np.max(np.abs(cand - t)) > 1e-6 for t in twins):
+            twins.append(cand)
+    return chosen, twins
 
 
 def worst_margin_direction(
@@ -971,9 +990,10 @@ def worst_margin_direction(
                     local_m, local_x = val, cand
             candidates.append((local_m, local_x / np.linalg.norm(local_x)))
 
-    best_x = _canonical_worst(candidates)
+    best_x, twin_x = _worst_and_twins(candidates)
     direction = s * best_x
     direction = direction / np.linalg.norm(direction)
+    twins = np.array([t / np.linalg.norm(t) for t in (s * x for x in twin_x)]).reshape(-1, k)
     a_a = float(boundary_scale(ams, direction[None, :])[0])
     a_d = float(hull.ray_scale(direction[None, :])[0])
     a_m = float(1.0 / np.max(np.abs(direction) * inv_w))
@@ -988,4 +1008,5 @@ def worst_margin_direction(
         n_evaluations=int(n_eval),
         start_margin=start_margin,
         n_starts=int(x.shape[0]),
+        tied_directions=_readonly(twins),
     )

@@ -104,7 +104,9 @@ def test_worst_direction_record():
     w = WorstDirection(np.array([0.6, 0.8]), -0.25, 1.0, 1.5, 2.0, 40, -0.2, 12)
     out = w.to_dict()
     assert out == {"direction": [0.6, 0.8], "margin": -0.25, "a_disturbance": 1.0, "a_maneuver": 1.5, "a_required": 2.5,
-                   "a_attainable": 2.0, "n_evaluations": 40, "start_margin": -0.2, "n_starts": 12}
+                   "a_attainable": 2.0, "n_evaluations": 40, "start_margin": -0.2, "n_starts": 12, "tied_directions": []}
+    twin = WorstDirection(np.array([0.6, 0.8]), -0.25, 1.0, 1.5, 2.0, 40, -0.2, 12, np.array([[0.6, -0.8]]))
+    assert twin.to_dict(channels=("n_z", "p_dot"))["tied_directions"] == [{"n_z": 0.6, "p_dot": -0.8}]
     assert w.to_dict(channels=("n_z", "p_dot"))["direction"] == {"n_z": 0.6, "p_dot": 0.8}
     with pytest.raises(ShapeError, match=r"^channels has 1 names; expected 2"):
         w.to_dict(channels=("n_z",))
