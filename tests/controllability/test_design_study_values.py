@@ -217,7 +217,7 @@ def test_study_report_carries_every_setting_and_figure():
     assert set(data) == {"plant", "channels", "rms_source", "rms", "n_rms_directions", "objective", "cost_vertices",
                          "failure_objective", "failure_weight", "direction_kind", "condition_limit", "condition_constrained",
                          "seed", "requirements", "sweep_deg", "sweep_cost", "sweep_condition", "feasible", "infeasible",
-                         "initial", "single", "seconds", "definitions"}
+                         "initial", "single", "searches", "seconds", "definitions"}
     assert data["plant"] == "evtol8" and data["channels"] == ["n_z", "p_dot", "r_dot"] and data["rms_source"] == "projection"
     assert data["rms"] == problem.design_set.to_dict() and data["n_rms_directions"] == 432
     assert data["objective"] == "cost" and data["cost_vertices"] == "hull"
