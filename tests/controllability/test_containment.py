@@ -307,7 +307,11 @@ def test_property_required_below_disturbance_and_monotone_in_the_box(case, width
     c = exact_containment(ams, pts[::-1], w)
     assert a.required_scale <= a.disturbance_scale
     assert b.required_scale <= a.required_scale * (1 + 1e-15)
-    assert c.disturbance_scale == a.disturbance_scale and c.required_scale == a.required_scale
+    # the same value up to the rounding of each support value n . p (k products and sums: a few ulp; the BLAS may
+    # round a point's product by its column position, so reversing the points can change the last bit)
+    rtol = 4 * ams.k * np.finfo(float).eps
+    assert_allclose(c.disturbance_scale, a.disturbance_scale, rtol=rtol)
+    assert_allclose(c.required_scale, a.required_scale, rtol=rtol)
 
 
 # ----------------------------------------------------------------------------- margins and the worst direction
