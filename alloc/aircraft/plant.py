@@ -282,7 +282,8 @@ class Plant:
         return np.radians(arr[0]) * self.tilt_signs if arr.size == 1 else np.radians(arr)
 
     def with_tilts(self, tilts_rad: object) -> Plant:
-        """This plant with other rotor tilts [rad] (shape (n_rotors,)); everything else, source and hash included, kept."""
+        """This plant with other rotor tilts ``tilts_rad`` [rad] (shape (n_rotors,)); everything else, source and hash
+        included, kept."""
         import dataclasses
 
         t = np.asarray(tilts_rad, dtype=float)

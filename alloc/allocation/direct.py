@@ -135,7 +135,8 @@ ALLOCATION_CHUNK = 65_536
 
 
 def resolve_allocation_method(ams: AttainableMomentSet, method: str) -> str:
-    """The method that runs: ``method``, or for ``"auto"`` ``"geometric"`` when the set's facets exist, else ``"lp:highs"``."""
+    """The method that runs for ``ams``: ``method``, or for ``"auto"`` ``"geometric"`` when the set's facets exist, else
+    ``"lp:highs"``."""
     if method == "auto":
         return "geometric" if ams.facets_available else "lp:highs"
     return method

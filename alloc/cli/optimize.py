@@ -157,7 +157,9 @@ def run(args: argparse.Namespace) -> int:
 
 
 def design_files(plant, study: DesignStudy, args: argparse.Namespace) -> dict[str, str]:
-    """Each reported design as a plant file ``design_<name>.toml`` that every command reads (``--plant FILE``).
+    """Each design of ``study`` as a plant file ``design_<name>.toml`` that every command reads (``--plant FILE``).
+
+    ``plant`` is the study's plant (its file is the template); ``args`` the command's options (named in the comment).
 
     The plant's own file with the design's tilts and the name ``<plant>_<design>``; a comment says where it came
     from.  A plant made in code has no file to start from: then none is written.
@@ -209,7 +211,7 @@ def _figures(problem: DesignProblem, study: DesignStudy, writer: AtomicWriter, a
 
 
 def search_text(study: DesignStudy) -> str:
-    """One line on each differential evolution: converged, or stopped at its generation cap (then its optimum is a
+    """One line on each differential evolution of ``study``: converged, or stopped at its generation cap (then its optimum is a
     budget's best, and its last digits can change with the platform's rounding)."""
     parts = []
     for name, info in study.searches.items():

@@ -58,7 +58,8 @@ def _json_int(text: str) -> int:
 
 
 def read_toml(path: Path, what: str) -> dict:
-    """Parse a TOML file, or raise :class:`DataFileError` naming ``what`` file it is (see :func:`read_toml_with_sha256`)."""
+    """Parse the TOML file ``path``, or raise :class:`DataFileError` naming ``what`` file it is
+    (see :func:`read_toml_with_sha256`)."""
     return read_toml_with_sha256(path, what)[0]
 
 

@@ -369,11 +369,11 @@ def test_study_hands_its_seed_map_and_starts_to_every_search(monkeypatch):
     single_result, mirror_result, multi_result = (np.radians(a) * np.sign(EVTOL.tilts_rad) for a in (9.0, 11.0, 13.0))
     calls: list[dict[str, object]] = []
 
-    def fake_single(problem, *, seed, map, progress):
+    def fake_single(problem, *, seed, map, progress, diagnostics=None):
         calls.append({"stage": "single", "seed": seed, "map": map})
         return single_result
 
-    def fake_multi(problem, *, seed, start_tilts, map, progress, param=None):
+    def fake_multi(problem, *, seed, start_tilts, map, progress, param=None, diagnostics=None):
         calls.append({"stage": "multi" if param is None else "mirror", "seed": seed, "map": map, "starts": start_tilts,
                       "names": None if param is None else param.names})
         return multi_result if param is None else mirror_result
@@ -399,7 +399,7 @@ def test_study_hands_its_seed_map_and_starts_to_every_search(monkeypatch):
 def test_a_feasible_optimum_without_hover_is_held_back(monkeypatch):
     """A search that returns a design meeting the condition limit but losing hover (70°): no optimum, and the reason."""
     lost = np.radians(70.0) * np.sign(EVTOL.tilts_rad)
-    monkeypatch.setattr(design_module, "optimize_single", lambda problem, *, seed, map, progress: lost)
+    monkeypatch.setattr(design_module, "optimize_single", lambda problem, *, seed, map, progress, diagnostics=None: lost)
     problem = DesignProblem(EVTOL, SMALL, condition_limit=100.0)
     assert problem.feasible(lost) and np.all(problem.attainable(lost) == 0.0)
     study = design_study(problem, mode="single")
