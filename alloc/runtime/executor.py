@@ -29,6 +29,14 @@ Contract
   (the remote traceback is attached as ``__cause__`` by the process pool, and
   in the traceback by Dask); the chunks not yet started are cancelled and the
   executor stays usable.
+* An interrupt (``KeyboardInterrupt``, ``SystemExit`` or any other
+  ``BaseException`` that is not an ``Exception``) that leaves ``map`` or the
+  ``with`` block stops the work at once instead of waiting for the running
+  chunks: the process pool's workers are terminated (the next ``map`` starts
+  a new pool), and a local Dask cluster's workers are killed and the executor
+  closed.  Workers never see Ctrl-C themselves (the calling process owns it),
+  so a terminal's SIGINT to the whole process group prints no worker
+  traceback.  A normal ``close()`` still waits for the running chunks.
 
 Bit-for-bit identity and BLAS threads
 -------------------------------------
@@ -59,13 +67,17 @@ results therefore travel to and from Dask workers as plain pickles (see
 from __future__ import annotations
 
 import concurrent.futures as cf
+import contextlib
 import logging
 import multiprocessing
+import multiprocessing.connection
 import operator
 import os
 import pickle
+import signal
+import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures.process import BrokenProcessPool
 from types import TracebackType
 from typing import Any, Protocol, Self, TypeVar, runtime_checkable
@@ -246,8 +258,7 @@ PARENT_CHECK_SECONDS = 1.0
 
 
 def _exit_with_parent(parent: int) -> None:
-    """Pool-worker initializer: a daemon thread ends this worker when its parent dies (even by SIGKILL)."""
-    import threading
+    """Start a daemon thread that ends this worker when its parent dies (even by SIGKILL)."""
 
     def watch() -> None:
         while True:
@@ -256,6 +267,160 @@ def _exit_with_parent(parent: int) -> None:
                 os._exit(1)
 
     threading.Thread(target=watch, name="alloc-parent-watch", daemon=True).start()
+
+
+def _ignore_interrupt(signum: int, frame: object) -> None:
+    """SIGINT handler of a pool worker: nothing (the parent owns Ctrl-C and ends its workers)."""
+
+
+def _init_pool_worker(parent: int) -> None:
+    """Pool-worker initializer: Ctrl-C is the parent's, and the worker ends with its parent.
+
+    A terminal sends SIGINT to the whole process group; a worker that raised
+    KeyboardInterrupt would print its traceback while the parent, which
+    handles the interrupt, terminates it anyway.  The worker starts with
+    SIGINT blocked (see :func:`_interrupts_held`); here it gets a handler that
+    does nothing, then SIGINT is unblocked.  A handler rather than
+    ``SIG_IGN``: an ignored signal stays ignored in programs the task starts,
+    a handled one is back to its default there.  SIGTERM keeps its default
+    action (the worker ends without a word), which is how the parent
+    terminates its workers.
+
+    Parameters
+    ----------
+    parent : int
+        Process id of the process that started the pool.
+    """
+    signal.signal(signal.SIGINT, _ignore_interrupt)
+    if hasattr(signal, "pthread_sigmask"):
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    _exit_with_parent(parent)
+
+
+class _HeldInterrupts:
+    """Python-level SIGINT/SIGTERM handler that notes the signal while active, and passes it on once not.
+
+    Installed by :func:`_interrupts_held` in place of the handlers in effect
+    (``previous``); should a restore be skipped, it forwards to them.
+    """
+
+    def __init__(self, previous: dict[int, Any]) -> None:
+        self.previous = previous
+        self.active = True
+        self.held: list[int] = []
+
+    def __call__(self, signum: int, frame: object) -> None:
+        if self.active:
+            self.held.append(signum)
+            return
+        handler = self.previous.get(signum)
+        if callable(handler):
+            handler(signum, frame)
+
+
+@contextlib.contextmanager
+def _interrupts_held() -> Iterator[None]:
+    """While worker processes are started: SIGINT blocked, and interrupts delivered only afterwards.
+
+    Children inherit the signal mask of the thread that starts them, and so
+    do threads, so workers started here (or by threads started here, such as
+    Dask's event loop) begin with SIGINT blocked: a Ctrl-C while a worker
+    imports its modules, before it can install its own handler, no longer
+    makes it print a traceback.
+
+    In the main thread the SIGINT and SIGTERM handlers (the command makes
+    SIGTERM raise KeyboardInterrupt too) are also held back: a
+    KeyboardInterrupt raised inside ``Process.start()``, after the worker
+    exists but before the pool has noted it, would leave a worker nobody
+    terminates, and the interpreter would wait for it at exit forever.  A
+    signal that arrives meanwhile is raised again when the block ends; none
+    is lost.  SIGTERM is held, not blocked: blocked, it would stay blocked in
+    the workers, which the parent ends with SIGTERM.
+
+    Without ``pthread_sigmask`` (Windows) this does nothing.
+    """
+    if not hasattr(signal, "pthread_sigmask"):
+        yield
+        return
+    # multiprocessing's resource tracker, started with the first semaphore of this
+    # process (a pool's queues), blocks SIGINT around its own start and then
+    # *unblocks* it, undoing the mask set here: start it first (a no-op once running).
+    from multiprocessing import resource_tracker
+
+    resource_tracker.ensure_running()
+    holder: _HeldInterrupts | None = None
+    if threading.current_thread() is threading.main_thread():
+        previous = {signum: signal.getsignal(signum) for signum in (signal.SIGINT, signal.SIGTERM)}
+        holder = _HeldInterrupts({signum: handler for signum, handler in previous.items() if callable(handler)})
+        for signum in holder.previous:
+            signal.signal(signum, holder)
+    mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        if holder is not None:
+            holder.active = False  # from here on it passes signals on, restored or not
+            for signum, handler in holder.previous.items():
+                signal.signal(signum, handler)
+        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+        if holder is not None:
+            for signum in dict.fromkeys(holder.held):
+                signal.raise_signal(signum)
+
+
+def _is_interrupt(exc: BaseException | None) -> bool:
+    """True for KeyboardInterrupt, SystemExit and every other BaseException that is not an Exception."""
+    return exc is not None and not isinstance(exc, Exception)
+
+
+#: How long the workers of a terminated pool may take to end before they are killed [s].
+TERMINATE_WAIT_S = 1.0
+
+
+def _terminate_pool(pool: cf.ProcessPoolExecutor) -> None:
+    """Shut ``pool`` down without waiting for its running chunks: cancel the queued ones, terminate every worker.
+
+    Returns once the workers have ended (SIGTERM; SIGKILL for any still
+    alive after :data:`TERMINATE_WAIT_S`) and the pool's manager thread,
+    finding them dead, has failed the running futures and exited: the
+    interpreter's exit handler of concurrent.futures, which joins that
+    thread, then has nothing to wait for.
+
+    Parameters
+    ----------
+    pool : concurrent.futures.ProcessPoolExecutor
+        The pool to end; unusable afterwards.
+    """
+    # ProcessPoolExecutor has no public way to reach its worker processes before
+    # Python 3.14: ``_processes`` (pid -> multiprocessing.Process) is the dict that
+    # 3.14's terminate_workers() itself reads.  Copied before shutdown(), which drops it.
+    processes = list(dict(getattr(pool, "_processes", None) or {}).values())
+    manager = getattr(pool, "_executor_manager_thread", None)  # also dropped by shutdown()
+    terminate_workers = getattr(pool, "terminate_workers", None)
+    if terminate_workers is not None:  # Python >= 3.14
+        terminate_workers()
+    else:
+        pool.shutdown(wait=False, cancel_futures=True)
+        for proc in processes:
+            with contextlib.suppress(ValueError, OSError):  # closed, or ended meanwhile
+                proc.terminate()
+    sentinels = {}
+    for proc in processes:
+        with contextlib.suppress(ValueError):  # a closed Process has no sentinel
+            sentinels[proc.sentinel] = proc
+    # Wait on the sentinels, not join(): the manager thread reaps the workers itself.
+    pending = set(sentinels)
+    deadline = time.monotonic() + TERMINATE_WAIT_S
+    while pending and (left := deadline - time.monotonic()) > 0:
+        pending -= set(multiprocessing.connection.wait(list(pending), timeout=left))
+    for sentinel in pending:
+        with contextlib.suppress(ValueError, OSError):
+            sentinels[sentinel].kill()
+    # The manager thread now finds the workers dead, fails the running futures and
+    # exits.  Wait for it: concurrent.futures' exit handler wakes it up without its
+    # lock (Python 3.11) and fails with "Bad file descriptor" if it is closing meanwhile.
+    if manager is not None:
+        manager.join(TERMINATE_WAIT_S)
 
 
 def _lost_worker(kind: str, exc: BaseException) -> WorkerLostError:
@@ -306,6 +471,10 @@ class _ExecutorBase:
         """Release the workers; idempotent."""
         self._closed = True
 
+    def _abort(self) -> None:
+        """Close at once after an interrupt: what is running is abandoned, not waited for; idempotent."""
+        self.close()
+
     def __enter__(self) -> Self:
         return self
 
@@ -315,7 +484,11 @@ class _ExecutorBase:
         exc: BaseException | None,
         tb: TracebackType | None,
     ) -> None:
-        self.close()
+        """:meth:`close`, or after an interrupt (a BaseException that is not an Exception) an immediate stop."""
+        if _is_interrupt(exc):
+            self._abort()
+        else:
+            self.close()
 
     def __repr__(self) -> str:
         state = "closed" if self._closed else "open"
@@ -404,22 +577,30 @@ class ProcessExecutor(_ExecutorBase):
                     # Spawned workers read these when they load numpy: one BLAS thread each,
                     # so `workers` processes do not fight over the cores.
                     os.environ.update({name: "1" for name in _BLAS_THREAD_VARS})
-                pool = cf.ProcessPoolExecutor(max_workers=self._workers, mp_context=multiprocessing.get_context("spawn"),
-                                              initializer=_exit_with_parent, initargs=(os.getpid(),))
-                if self._single_threaded_blas:
-                    list(pool.map(int, range(self._workers)))  # start every worker while the variables are set
+                with _interrupts_held():  # the pool starts its workers in submit()
+                    self._pool = pool = cf.ProcessPoolExecutor(
+                        max_workers=self._workers, mp_context=multiprocessing.get_context("spawn"),
+                        initializer=_init_pool_worker, initargs=(os.getpid(),))
+                    # start every worker while the variables are set
+                    started = [pool.submit(int, 0) for _ in range(self._workers)] if self._single_threaded_blas else []
+                for fut in started:  # Ctrl-C is not blocked while the workers start up
+                    fut.result()
             finally:
                 for name, value in saved.items():
                     if value is None:
                         os.environ.pop(name, None)
                     else:
                         os.environ[name] = value
-            self._pool = pool
         return self._pool
 
-    def _discard_pool(self, *, wait: bool) -> None:
+    def _discard_pool(self, *, wait: bool, terminate: bool = False) -> None:
+        """Drop the pool: shut it down (waiting for its running chunks if ``wait``), or with ``terminate`` end its workers now."""
         pool, self._pool = self._pool, None
-        if pool is not None:
+        if pool is None:
+            return
+        if terminate:
+            _terminate_pool(pool)
+        else:
             pool.shutdown(wait=wait, cancel_futures=True)
 
     def map(
@@ -454,6 +635,10 @@ class ProcessExecutor(_ExecutorBase):
             A worker process died (the pool is replaced for the next map).
         Exception
             Whatever ``fn`` raised in a worker, as the same type.
+        KeyboardInterrupt
+            Interrupted (Ctrl-C, or any BaseException that is not an
+            Exception): the workers are terminated at once, not waited for,
+            and the next map starts a new pool.
         """
         _check_map_args(fn, progress)
         self._check_open()
@@ -467,12 +652,13 @@ class ProcessExecutor(_ExecutorBase):
                 "fn must be picklable for executor 'process' (a module-level function, "
                 f"not a lambda or a local function); pickling {fn!r} failed: {exc}"
             ) from exc
-        pool = self._get_pool()
         bounds = _chunk_bounds(len(items), self._workers)
         futures: dict[cf.Future[list[Any]], int] = {}
         try:
-            for k, (start, stop) in enumerate(bounds):
-                futures[pool.submit(_Chunk(fn, items[start:stop]))] = k
+            pool = self._get_pool()
+            with _interrupts_held():  # submit() may start workers
+                for k, (start, stop) in enumerate(bounds):
+                    futures[pool.submit(_Chunk(fn, items[start:stop]))] = k
             chunks: list[list[Any]] = [[] for _ in bounds]
             for fut in cf.as_completed(futures):
                 k = futures[fut]
@@ -482,6 +668,11 @@ class ProcessExecutor(_ExecutorBase):
         except BaseException as exc:
             for fut in futures:
                 fut.cancel()
+            if _is_interrupt(exc):
+                # Ctrl-C, SIGTERM (as the command maps it), SystemExit: end the workers now
+                # rather than wait for their chunks; the next map starts a fresh pool.
+                self._discard_pool(wait=False, terminate=True)
+                raise
             if isinstance(exc, BrokenProcessPool):
                 # A worker died (e.g. killed); start a fresh pool on the next map.
                 self._discard_pool(wait=False)
@@ -492,6 +683,11 @@ class ProcessExecutor(_ExecutorBase):
     def close(self) -> None:
         """Shut the pool down (waiting for running chunks); idempotent."""
         self._discard_pool(wait=True)
+        super().close()
+
+    def _abort(self) -> None:
+        """Terminate the pool's workers without waiting for their chunks, and close; idempotent."""
+        self._discard_pool(wait=False, terminate=True)
         super().close()
 
 
@@ -527,6 +723,90 @@ def _is_lost_dask_work(exc: BaseException) -> bool:
     return isinstance(exc, concurrent.futures.CancelledError) or type(exc).__name__ in names
 
 
+#: How long each step of closing a Dask cluster after an interrupt may take [s].
+ABORT_TIMEOUT_S = 2.0
+
+
+class _BelowCritical(logging.Filter):
+    """Drops every record below CRITICAL."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return record.levelno >= logging.CRITICAL
+
+
+@contextlib.contextmanager
+def _cluster_logs_muted() -> Iterator[None]:
+    """Drop what a cluster being torn down logs in this process (below CRITICAL), until the block ends.
+
+    Killing workers under a running scheduler makes its coroutines log
+    closed connections ("Batched Comm Closed") after the cluster has put its
+    handlers' levels back, and leaves failed futures nobody awaits, which
+    asyncio reports as "Future exception was never retrieved" when they are
+    collected.  A filter on distributed's own handlers (it gives ``tornado``
+    and ``bokeh`` the same one) and on the ``asyncio`` logger drops those
+    records; :func:`gc.collect` at the end of the block collects such futures
+    while the filter is in place.
+    """
+    import gc
+
+    drop = _BelowCritical()
+    targets: list[logging.Filterer] = [logging.getLogger("asyncio")]
+    for name in ("distributed", "tornado", "bokeh"):
+        targets += logging.getLogger(name).handlers
+    for target in targets:
+        target.addFilter(drop)
+    try:
+        yield
+        gc.collect()
+    finally:
+        for target in targets:
+            target.removeFilter(drop)
+
+
+def _retrieve_exception(future: Any) -> None:
+    """Done-callback that reads a future's exception, so that an unread one is never logged."""
+    if not future.cancelled():
+        future.exception()
+
+
+async def _kill_nanny_workers(cluster: Any) -> None:
+    """On the cluster's event loop: keep every nanny from restarting its worker, and SIGKILL the worker processes.
+
+    A worker that is being started (a nanny restarting one that died, e.g.
+    by a SIGTERM to the process group) is killed as soon as it has started:
+    the kill request is queued behind the start.
+    """
+    for nanny in list(getattr(cluster, "workers", {}).values()):
+        close_gracefully = getattr(nanny, "close_gracefully", None)
+        if callable(close_gracefully):
+            close_gracefully()  # "do not restart the worker if it goes away"
+        # Nanny.process is its WorkerProcess, whose .process is the AsyncProcess.
+        process = getattr(getattr(nanny, "process", None), "process", None)
+        if process is not None:
+            with contextlib.suppress(ValueError):  # the process was closed meanwhile
+                process.kill().add_done_callback(_retrieve_exception)
+
+
+def _kill_local_workers(cluster: Any) -> None:
+    """Kill the worker processes of a LocalCluster at once (their running tasks are abandoned)."""
+    cluster.sync(_kill_nanny_workers, cluster, callback_timeout=ABORT_TIMEOUT_S)
+
+
+def _end_local_cluster_now(cluster: Any, *, workers_killed: bool = False) -> None:
+    """Close a LocalCluster after an interrupt: kill its workers (unless ``workers_killed``), then close it.
+
+    Errors are dropped (the interrupt is what the caller sees), and so is
+    what the closing cluster logs below CRITICAL; the worker processes are
+    daemons of this process and end with it in any case.
+    """
+    with _cluster_logs_muted():
+        with contextlib.suppress(Exception):
+            if not workers_killed:
+                _kill_local_workers(cluster)
+        with contextlib.suppress(Exception):
+            cluster.close(timeout=ABORT_TIMEOUT_S)
+
+
 class DaskExecutor(_ExecutorBase):
     """Tasks on a Dask distributed cluster (``kind="dask"``).
 
@@ -534,8 +814,10 @@ class DaskExecutor(_ExecutorBase):
     single-threaded worker processes is started and shut down by :meth:`close`.
     It is quiet: no dashboard, and distributed's logs are silenced below
     CRITICAL (a task's failure reaches the caller as its exception instead of
-    a logged "Compute Failed").  With ``scheduler`` the executor connects to
-    a running cluster and :meth:`close` only disconnects.
+    a logged "Compute Failed").  Its workers leave Ctrl-C to this process; an
+    interrupt kills them and closes the executor at once.  With ``scheduler``
+    the executor connects to a running cluster and :meth:`close` only
+    disconnects (an interrupt cancels this executor's tasks and disconnects).
 
     Parameters
     ----------
@@ -573,25 +855,33 @@ class DaskExecutor(_ExecutorBase):
                 environ.pop(name, None)
             saved_environ = dict(os.environ)
             try:
-                with dask.config.set({"distributed.nanny.pre-spawn-environ": environ}):
-                    self._cluster = distributed.LocalCluster(
-                        n_workers=self._workers,
-                        threads_per_worker=1,
-                        processes=True,
-                        dashboard_address=None,
-                        # The scheduler serves /health and /metrics even without a
-                        # dashboard, on port 8787 unless told otherwise: take a free port.
-                        scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"},
-                        silence_logs=logging.CRITICAL,
-                    )
-            finally:
-                # The nanny writes its worker environment (PYTHONHASHSEED, ...) into
-                # this process's os.environ; undo that so later subprocesses are unaffected.
-                _restore_environ(saved_environ)
-            try:
+                try:
+                    # With SIGINT blocked here, the cluster's event-loop thread and so every
+                    # worker process it starts (restarts too) begin with it blocked: Ctrl-C
+                    # is this process's.  An interrupt while the cluster starts takes effect
+                    # once it is up (a second or two), and the cluster is then closed at once.
+                    with _interrupts_held(), dask.config.set({"distributed.nanny.pre-spawn-environ": environ}):
+                        self._cluster = distributed.LocalCluster(
+                            n_workers=self._workers,
+                            threads_per_worker=1,
+                            processes=True,
+                            dashboard_address=None,
+                            # The scheduler serves /health and /metrics even without a
+                            # dashboard, on port 8787 unless told otherwise: take a free port.
+                            scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"},
+                            silence_logs=logging.CRITICAL,
+                        )
+                finally:
+                    # The nanny writes its worker environment (PYTHONHASHSEED, ...) into
+                    # this process's os.environ; undo that so later subprocesses are unaffected.
+                    _restore_environ(saved_environ)
                 self._client = distributed.Client(self._cluster, set_as_default=False)
-            except BaseException:
-                self._cluster.close()
+            except BaseException as exc:
+                if self._cluster is not None:
+                    if _is_interrupt(exc):
+                        _end_local_cluster_now(self._cluster)
+                    else:
+                        self._cluster.close()
                 raise
         else:
             self._workers = workers
@@ -652,6 +942,11 @@ class DaskExecutor(_ExecutorBase):
             The cluster lost a worker or the chunk's data (a killed worker; scattered inputs cannot be recomputed).
         Exception
             Whatever ``fn`` raised on a worker, as the same type.
+        KeyboardInterrupt
+            Interrupted (Ctrl-C, or any BaseException that is not an
+            Exception): the chunks are cancelled; a local cluster's workers
+            are killed at once and the executor is closed (make a new one to
+            go on), a remote cluster is left running.
         """
         _check_map_args(fn, progress)
         self._check_open()
@@ -678,6 +973,11 @@ class DaskExecutor(_ExecutorBase):
                     progress(sizes[fut.key])
             results = client.gather(futures)
         except BaseException as exc:
+            if _is_interrupt(exc) and self._cluster is not None:
+                # A running task cannot be stopped short of its worker: kill the local
+                # workers (and close) rather than wait for the chunks they are computing.
+                self._abort()
+                raise
             client.cancel(futures + data)
             if _is_lost_dask_work(exc):
                 raise _lost_worker("dask", exc) from None
@@ -696,6 +996,23 @@ class DaskExecutor(_ExecutorBase):
         finally:
             if self._cluster is not None:
                 self._cluster.close()
+
+    def _abort(self) -> None:
+        """Close at once after an interrupt: kill the local workers instead of waiting for their tasks; idempotent.
+
+        Errors on the way are dropped: the interrupt that led here is what the caller sees.
+        """
+        if self._closed:
+            return
+        super().close()
+        with _cluster_logs_muted():
+            with contextlib.suppress(Exception):
+                if self._cluster is not None:
+                    _kill_local_workers(self._cluster)
+            with contextlib.suppress(Exception):
+                self._client.close(timeout=ABORT_TIMEOUT_S)
+            if self._cluster is not None:
+                _end_local_cluster_now(self._cluster, workers_killed=True)
 
 
 def make_executor(

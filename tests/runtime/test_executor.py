@@ -11,8 +11,10 @@ import math
 import multiprocessing
 import operator
 import os
+import signal
 import subprocess
 import sys
+import time
 
 import numpy as np
 import pytest
@@ -335,6 +337,81 @@ def test_dask_context_manager_closes_local_cluster():
     assert ex.client.status == "closed"
     assert cluster.status == Status.closed
     assert not started & {p.pid for p in multiprocessing.active_children()}
+    with pytest.raises(ExecutorClosedError):
+        ex.map(math.sqrt, [1.0])
+    ex.close()  # idempotent
+
+
+# ---------------------------------------------------------------------------
+# Interrupts (the command-line side, with real signals, is tests/runtime/test_interrupts.py)
+
+#: One chunk per item with two workers: an instant one, then chunks that would run for half a minute.
+SLEEPS = [0.0, 30.0, 30.0, 30.0]
+
+
+def _interrupt_on_first_progress(seen):
+    """A progress callback that raises KeyboardInterrupt (as Ctrl-C would) once the first chunk is done."""
+
+    def progress(n):
+        seen.append(time.monotonic())
+        raise KeyboardInterrupt
+
+    return progress
+
+
+def test_process_interrupt_terminates_the_running_workers_and_the_next_map_starts_afresh():
+    with make_executor("process", workers=2) as ex:
+        seen, workers = [], []
+
+        def progress(n):
+            workers.extend(ex._pool._processes.values())
+            _interrupt_on_first_progress(seen)(n)
+
+        with pytest.raises(KeyboardInterrupt):
+            ex.map(time.sleep, SLEEPS, progress=progress)
+        took = time.monotonic() - seen[0]
+        assert took < 2.0, f"map returned {took:.1f} s after the interrupt: it waited for running chunks"
+        assert len(workers) == 2 and not any(p.is_alive() for p in workers)
+        assert ex._pool is None and not ex.closed  # usable: a new pool on the next map
+        assert ex.map(math.sqrt, [4.0, 9.0]) == [2.0, 3.0]
+        assert not {p.pid for p in workers} & set(ex._pool._processes)
+
+
+def test_process_with_block_left_by_an_interrupt_terminates_the_pool():
+    with pytest.raises(KeyboardInterrupt):
+        with make_executor("process", workers=2) as ex:
+            assert ex.map(abs, [-1, -2, -3, -4]) == [1, 2, 3, 4]
+            workers = list(ex._pool._processes.values())
+            raise KeyboardInterrupt
+    assert ex.closed and ex._pool is None
+    assert not any(p.is_alive() for p in workers)
+
+
+@pytest.mark.skipif(not hasattr(signal, "pthread_sigmask"), reason="POSIX signals")
+def test_process_workers_do_not_take_ctrl_c():
+    """A terminal's SIGINT reaches every process of the group: the workers leave it to their parent."""
+    with make_executor("process", workers=2) as ex:
+        assert ex.map(abs, [-1, -2, -3, -4]) == [1, 2, 3, 4]
+        pids = sorted(ex._pool._processes)
+        for pid in pids:
+            os.kill(pid, signal.SIGINT)
+        time.sleep(0.3)
+        assert ex.map(abs, [-5, -6, -7, -8]) == [5, 6, 7, 8]
+        assert sorted(ex._pool._processes) == pids  # the same workers, none lost
+
+
+def test_dask_interrupt_kills_the_local_workers_and_closes():
+    pytest.importorskip("distributed")
+    from distributed.core import Status
+
+    ex = make_executor("dask", workers=2)
+    cluster = ex.client.cluster
+    seen = []
+    with pytest.raises(KeyboardInterrupt):
+        ex.map(time.sleep, SLEEPS, progress=_interrupt_on_first_progress(seen))
+    took = time.monotonic() - seen[0]
+    assert took < 2.0, f"map returned {took:.1f} s after the interrupt: it waited for running tasks"
+    assert ex.closed and ex.client.status == "closed" and cluster.status == Status.closed
     with pytest.raises(ExecutorClosedError):
         ex.map(math.sqrt, [1.0])
     ex.close()  # idempotent
