@@ -7,11 +7,13 @@ its handler) and ``run(args) -> int``.  Bad input prints one line,
 
 from __future__ import annotations
 
+import _thread
 import importlib
 import signal
-import threading
 import sys
+import threading
 from collections.abc import Sequence
+from typing import Any
 
 from ..errors import AllocError
 from ._common import Parser
@@ -56,10 +58,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         found, 2 bad input or an unreadable/unwritable file (one line
         ``alloc: error: ...`` on stderr), 130 interrupted (Ctrl-C or SIGTERM; nothing is written).
     """
-    args = build_parser().parse_args(argv)
-    run = importlib.import_module(f"{__name__}.{args.command}").run
     previous = _terminate_as_interrupt()
+    lost = _LostInterrupts() if threading.current_thread() is threading.main_thread() else None
     try:
+        # Parsing imports every command's module (half a second): an interrupt then is one line too.
+        args = build_parser().parse_args(argv)
+        run = importlib.import_module(f"{__name__}.{args.command}").run
         return run(args)
     except AllocError as exc:
         print(f"alloc: error: {exc}", file=sys.stderr)
@@ -72,15 +76,80 @@ def main(argv: Sequence[str] | None = None) -> int:
               "ask for fewer directions, samples, grid points or workers", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
+        if lost is not None:
+            lost.close()
+        _forget_interrupt_in_exec()
         print("alloc: interrupted; nothing was written", file=sys.stderr)
         return 130
     finally:
+        if lost is not None:
+            lost.close()
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
 
 
 def _raise_interrupt(signum: int, frame: object) -> None:
     raise KeyboardInterrupt
+
+
+#: How long after Python ignored an interrupt it is delivered again [s].
+REDELIVER_S = 0.05
+
+
+class _LostInterrupts:
+    """Delivers again a KeyboardInterrupt that Python had to ignore, for the duration of a command.
+
+    A signal's handler raises KeyboardInterrupt wherever the main thread
+    is; inside a ``__del__`` method or a weakref callback (importlib runs one
+    for every module lock it drops, often during the first samples' lazy
+    imports) Python cannot raise it, prints ``Exception ignored in ...`` and
+    goes on: the interrupt would be lost and the run would keep going.  While
+    installed, this :data:`sys.unraisablehook` takes such a KeyboardInterrupt
+    silently and interrupts the main thread again :data:`REDELIVER_S` later,
+    in ordinary code; every other unraisable exception goes to the previous
+    hook.  :meth:`close` puts that hook back.
+    """
+
+    def __init__(self) -> None:
+        self._previous = sys.unraisablehook
+        self._open = True
+        self._lock = threading.Lock()
+        sys.unraisablehook = self._hook
+
+    def _hook(self, unraisable: Any) -> None:
+        exc_type = getattr(unraisable, "exc_type", None)
+        if self._open and isinstance(exc_type, type) and issubclass(exc_type, KeyboardInterrupt):
+            timer = threading.Timer(REDELIVER_S, self._redeliver)
+            timer.daemon = True
+            timer.start()
+            return
+        self._previous(unraisable)
+
+    def _redeliver(self) -> None:
+        with self._lock:
+            if self._open:
+                _thread.interrupt_main()  # the SIGINT handler, in the main thread: KeyboardInterrupt
+
+    def close(self) -> None:
+        """Stop delivering interrupts again and restore the previous hook; idempotent."""
+        with self._lock:
+            if not self._open:
+                return
+            self._open = False
+        if sys.unraisablehook == self._hook:
+            sys.unraisablehook = self._previous
+
+
+def _forget_interrupt_in_exec() -> None:
+    """Keep the exit status 130 of a handled interrupt that had passed through code run by ``exec``.
+
+    CPython notes a KeyboardInterrupt that leaves code run by ``exec`` of a
+    string (how dataclasses and namedtuple define their methods, so an
+    interrupt during an import can take that way) and, even though the
+    command caught it, ends the process by SIGINT instead of with the status
+    ``main`` returns.  Each ``exec`` of a string clears that note first.
+    """
+    exec("")  # noqa: S102 - an empty string, for its side effect described above
 
 
 def _terminate_as_interrupt() -> object:
