@@ -342,27 +342,31 @@ def _interrupts_held() -> Iterator[None]:
     if not hasattr(signal, "pthread_sigmask"):
         yield
         return
-    # multiprocessing's resource tracker, started with the first semaphore of this
-    # process (a pool's queues), blocks SIGINT around its own start and then
-    # *unblocks* it, undoing the mask set here: start it first (a no-op once running).
     from multiprocessing import resource_tracker
 
-    resource_tracker.ensure_running()
     holder: _HeldInterrupts | None = None
     if threading.current_thread() is threading.main_thread():
         previous = {signum: signal.getsignal(signum) for signum in (signal.SIGINT, signal.SIGTERM)}
         holder = _HeldInterrupts({signum: handler for signum, handler in previous.items() if callable(handler)})
         for signum in holder.previous:
             signal.signal(signum, holder)
-    mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    mask = None
     try:
+        # multiprocessing's resource tracker, started with the first semaphore of this
+        # process (a pool's queues), blocks SIGINT around its own start and then
+        # *unblocks* it, undoing the mask set below: start it first (a no-op once
+        # running).  With the handlers held, no KeyboardInterrupt can leave its lock
+        # taken either (which would hang the pool's threads, and the exit, for good).
+        resource_tracker.ensure_running()
+        mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
         yield
     finally:
         if holder is not None:
             holder.active = False  # from here on it passes signals on, restored or not
             for signum, handler in holder.previous.items():
                 signal.signal(signum, handler)
-        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+        if mask is not None:
+            signal.pthread_sigmask(signal.SIG_SETMASK, mask)
         if holder is not None:
             for signum in dict.fromkeys(holder.held):
                 signal.raise_signal(signum)
