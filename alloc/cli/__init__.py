@@ -62,7 +62,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     lost = _LostInterrupts() if threading.current_thread() is threading.main_thread() else None
     try:
         # Parsing imports every command's module (half a second): an interrupt then is one line too.
-        args = build_parser().parse_args(argv)
+        parser = build_parser()
+        words = list(sys.argv[1:] if argv is None else argv)
+        if not words:  # bare `alloc`: what it can do, as --help shows it
+            parser.print_help()
+            return 0
+        args = parser.parse_args(words)
         run = importlib.import_module(f"{__name__}.{args.command}").run
         return run(args)
     except AllocError as exc:

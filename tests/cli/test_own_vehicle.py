@@ -176,3 +176,9 @@ def test_the_aerodynamics_follow_the_geometry_and_every_report_says_which_ran(tm
     assert "plant other (bigfin-other.toml)" in printed and "aerodynamics: table built now for this geometry" in printed
     assert "not cached" in printed
     assert json.loads((tmp_path / "big3" / "rms.json").read_text())["exact"] == first["exact"]
+
+
+def test_bare_alloc_prints_its_help(capsys):
+    assert main([]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("usage: alloc") and "rms" in out and "optimize" in out

@@ -309,9 +309,12 @@ def test_dask_external_scheduler(dask_executor):
     assert dask_executor.map(math.sqrt, [4.0]) == [2.0]
 
 
-def test_dask_unreachable_scheduler():
+def test_dask_unreachable_scheduler(monkeypatch):
     dask = pytest.importorskip("dask")
     pytest.importorskip("distributed")
+    import alloc.runtime.executor as executor_module
+
+    monkeypatch.setattr(executor_module, "SCHEDULER_TIMEOUT_S", 0.5)  # the message, not the 10 s wait
     with dask.config.set({"distributed.comm.timeouts.connect": "0.5s"}):
         with pytest.raises(InputError, match="cannot connect to the dask scheduler"):
             make_executor("dask", scheduler="tcp://127.0.0.1:9")
