@@ -217,12 +217,13 @@ def load_rows(path: str | os.PathLike[str], *, what: str, key: str) -> np.ndarra
     text = _first_text(rows)
     if text is not None:
         raise DataFileError(f"{what} file {str(path)!r} holds the text {text!r} where a number belongs; expected numbers")
+    # before the conversion: a float conversion of complex values keeps their real parts (with a warning only)
+    if isinstance(rows, np.ndarray) and rows.dtype.kind == "c":
+        raise DataFileError(f"{what} file {str(path)!r} holds complex numbers (dtype {rows.dtype}); expected real numbers")
     try:
         arr = np.array(rows, dtype=float)
     except (TypeError, ValueError, OverflowError):
         raise DataFileError(f"{what} file {str(path)!r} must hold rows of numbers of equal length") from None
-    if np.iscomplexobj(arr):
-        raise DataFileError(f"{what} file {str(path)!r} holds complex numbers; expected real numbers")
     if arr.ndim == 1 and arr.size:
         arr = arr[None, :]
     if arr.ndim != 2 or arr.shape[0] == 0:

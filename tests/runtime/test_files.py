@@ -85,3 +85,23 @@ def test_a_file_where_the_folder_should_be(tmp_path):
     (tmp_path / "f").write_text("x")
     with pytest.raises(DataFileError, match=r"output folder '.*f' cannot be created"):
         AtomicWriter(tmp_path / "f")
+
+
+@pytest.mark.parametrize("dtype", ["complex128", "complex64"])
+def test_complex_npy_rows_are_refused_not_read_as_their_real_part(tmp_path, dtype, capsys):
+    """A complex .npy direction or demand file is refused before any conversion (a float conversion would keep the
+    real parts with only a warning), through the loader and through the command line (one line, status 2)."""
+    import numpy as np
+
+    from alloc.cli import main
+    from alloc.runtime.files import load_rows
+
+    path = tmp_path / "dirs.npy"
+    np.save(path, np.array([[1 + 2j, 0, 0], [0, 1, 0]], dtype=dtype))
+    with pytest.raises(DataFileError, match=r"holds complex numbers \(dtype complex"):
+        load_rows(path, what="directions", key="directions")
+    assert main(["scale", "--set", "rotor8", "--directions", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "holds complex numbers" in err
+    np.save(path, np.array([[1.0, 0, 0]]))  # the same file with real numbers is read
+    assert load_rows(path, what="directions", key="directions").tolist() == [[1.0, 0.0, 0.0]]
