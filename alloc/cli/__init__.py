@@ -58,6 +58,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         found, 2 bad input or an unreadable/unwritable file (one line
         ``alloc: error: ...`` on stderr), 130 interrupted (Ctrl-C or SIGTERM; nothing is written).
     """
+    _usable_output_streams()
     previous = _terminate_as_interrupt()
     lost = _LostInterrupts() if threading.current_thread() is threading.main_thread() else None
     try:
@@ -91,6 +92,23 @@ def main(argv: Sequence[str] | None = None) -> int:
             lost.close()
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
+
+
+def _usable_output_streams() -> None:
+    """Printing never fails the run: a closed stdout or stderr (``alloc scale >&-``) goes to the null device, and
+    a stream whose encoding lacks a character (``PYTHONIOENCODING=ascii`` and the µ of a timing) writes it as a
+    backslash escape instead of raising after the files were written."""
+    import os
+
+    for name in ("stdout", "stderr"):
+        stream = getattr(sys, name)
+        if stream is None:
+            setattr(sys, name, open(os.devnull, "w", encoding="utf-8"))  # noqa: SIM115 - lives as long as the process
+        elif getattr(stream, "errors", None) == "strict" and hasattr(stream, "reconfigure"):
+            try:
+                stream.reconfigure(errors="backslashreplace")
+            except (ValueError, OSError, AttributeError):
+                pass
 
 
 def _raise_interrupt(signum: int, frame: object) -> None:

@@ -182,3 +182,25 @@ def test_bare_alloc_prints_its_help(capsys):
     assert main([]) == 0
     out = capsys.readouterr().out
     assert out.startswith("usage: alloc") and "rms" in out and "optimize" in out
+
+
+def test_a_closed_stdout_or_an_ascii_terminal_never_fails_the_run(tmp_path):
+    """``alloc scale >&-`` (no stdout at all) and ``PYTHONIOENCODING=ascii alloc verify`` (its table prints µs)
+    exit 0 with their files written; the ASCII run writes the µ as an escape."""
+    import os
+    import subprocess
+    import sys
+
+    dirs = tmp_path / "d.json"
+    dirs.write_text(json.dumps({"directions": [[0.0, 0.0, 1.0]]}))
+    closed = subprocess.run(f'"{sys.executable}" -m alloc scale --set rotor8 --directions "{dirs}" >&-', shell=True,
+                            capture_output=False, stderr=subprocess.PIPE, text=True, timeout=120, cwd=tmp_path)
+    assert closed.returncode == 0, closed.stderr
+    assert "Traceback" not in closed.stderr
+    env = dict(os.environ, PYTHONIOENCODING="ascii")
+    out = tmp_path / "v"
+    ascii_run = subprocess.run([sys.executable, "-m", "alloc", "verify", "--directions", "20", "--methods", "hrep",
+                                "--single-calls", "2", "--no-figures", "--out", str(out)],
+                               capture_output=True, text=True, env=env, timeout=300, cwd=tmp_path)
+    assert ascii_run.returncode == 0, ascii_run.stderr
+    assert (out / "verify.json").is_file() and "\\xb5" in ascii_run.stdout
