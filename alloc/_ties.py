@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["TIE_RTOL", "SEARCH_TIE_RTOL", "tie_ranks", "tolerant_order", "tolerant_argmin", "tolerant_argmax", "tied_with"]
+__all__ = ["TIE_RTOL", "SEARCH_TIE_RTOL", "tie_ranks", "tolerant_order", "tolerant_smallest", "tolerant_argmin", "tolerant_argmax", "tied_with"]
 
 #: Relative difference within which two values count as equal when choosing or sorting.
 TIE_RTOL = 1e-12
@@ -88,6 +88,36 @@ def tolerant_order(*keys: object, rtol: float = TIE_RTOL) -> np.ndarray:
         raise ValueError(f"every key must have the same length; got {[r.size for r in ranks]}")
     # np.lexsort sorts by its last key first: index last as the final tie-break, primary key last.
     return np.lexsort([np.arange(n)] + ranks[::-1])
+
+
+def tolerant_smallest(values: object, count: int, rtol: float = TIE_RTOL) -> np.ndarray:
+    """Indices of the ``count`` smallest values, ascending, ties in index order: the head of :func:`tolerant_order`.
+
+    Only the sorted prefix up to the ``count``-th value and the values tied
+    with it are grouped (the grouping is sequential), so a long array costs
+    one sort.
+
+    Parameters
+    ----------
+    values : array_like, shape (n,)
+    count : int
+        How many indices, >= 0 (all n when n <= count).
+    rtol : float, optional
+        Relative tie tolerance.
+
+    Returns
+    -------
+    ndarray of int, shape (min(count, n),)
+    """
+    v = np.asarray(values, dtype=float).ravel()
+    order = np.argsort(v, kind="stable")
+    if count <= 0:
+        return order[:0]
+    if order.size > count:
+        limit = v[order[count - 1]]
+        slack = rtol * abs(limit) if np.isfinite(limit) else 0.0
+        order = order[: int(np.searchsorted(v[order], limit + slack, side="right"))]
+    return order[tolerant_order(v[order], rtol=rtol)][:count]
 
 
 def tolerant_argmin(values: object, rtol: float = TIE_RTOL) -> int:

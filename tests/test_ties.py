@@ -85,7 +85,10 @@ def test_the_binding_facet_and_the_worst_direction_do_not_follow_the_last_bits()
 
 
 def test_tied_search_results_give_the_lexicographically_smallest_direction_whatever_their_order():
-    from alloc.controllability.containment import _canonical_worst
+    from alloc.controllability.containment import _worst_and_twins
+
+    def _canonical_worst(candidates):
+        return _worst_and_twins(candidates)[0]
 
     a = np.array([-0.0468, -0.2251, 0.8259, 0.5148])
     b = a * np.array([1.0, -1.0, 1.0, -1.0])  # its mirror image

@@ -359,12 +359,18 @@ def load_set_arg(source: str | Path):
     ams : AttainableMomentSet
     path : Path
     """
-    from ..runtime.data import builtin_set_path, builtin_sets
     from ..runtime.files import load_set
 
-    text = str(source)
-    path = builtin_set_path(text) if text in builtin_sets() else Path(text)
+    path = set_path(source)
     return load_set(path), path
+
+
+def set_path(source: str | Path) -> Path:
+    """The file of ``--set``: a built-in set's file, or the path as given (not checked here)."""
+    from ..runtime.data import builtin_set_path, builtin_sets
+
+    text = str(source)
+    return builtin_set_path(text) if text in builtin_sets() else Path(text)
 
 
 def set_source_args(p: argparse.ArgumentParser) -> None:
@@ -422,7 +428,7 @@ def set_record(source: str | Path, path: Path) -> dict[str, object]:
 def input_record(args: argparse.Namespace) -> dict[str, object]:
     """The input of ``--set``/``--plant`` (:func:`set_source_args`) as recorded in a report: a set file or a plant."""
     if args.set is not None:
-        return {"kind": "set file"} | set_record(args.set, load_set_arg(args.set)[1])
+        return {"kind": "set file"} | set_record(args.set, set_path(args.set))
     from ..aircraft import load_plant
 
     channels = args.channels if args.channels is not None else DEFAULT_CHANNELS

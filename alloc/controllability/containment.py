@@ -44,7 +44,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._ties import SEARCH_TIE_RTOL, tied_with, tolerant_argmax, tolerant_argmin, tolerant_order
+from .._ties import SEARCH_TIE_RTOL, tied_with, tolerant_argmax, tolerant_argmin, tolerant_smallest
 from .._validate import as_directions, as_matrix, as_points, as_vector
 from ..errors import InputError, OriginOutsideError, ShapeError
 from ..geometry import zonotope as zt
@@ -765,10 +765,11 @@ def _sphere_spacing(n: int, k: int) -> float:
 
 def _pick_starts(x: np.ndarray, m: np.ndarray, count: int, separation: float) -> list[int]:
     """The ``count`` best rows of x (unit, scaled coordinates), each at least ``separation`` rad from the others."""
-    order = tolerant_order(m)  # tied margins (mirror directions) in index order, not in rounding order
+    # tied margins (mirror directions) in index order, not in rounding order
+    order = tolerant_smallest(m, max(50 * count, count))
     chosen: list[int] = []
     cos_sep = math.cos(separation)
-    for i in order[: max(50 * count, count)]:
+    for i in order:
         if not chosen or np.max(x[chosen] @ x[i]) < cos_sep:
             chosen.append(int(i))
         if len(chosen) == count:
@@ -818,11 +819,6 @@ def _snap_to_vertex(hn: np.ndarray, hb: np.ndarray, size: float, d: np.ndarray) 
             continue
         out.extend(v for v in ends if np.max(hn @ v - hb) <= 1e-9 * size and np.linalg.norm(v) > 0)
     return out
-
-
-def _canonical_worst(candidates: list[tuple[float, np.ndarray]]) -> np.ndarray:
-    """The reported worst direction of :func:`_worst_and_twins`."""
-    return _worst_and_twins(candidates)[0]
 
 
 def _worst_and_twins(candidates: list[tuple[float, np.ndarray]]) -> tuple[np.ndarray, list[np.ndarray]]:

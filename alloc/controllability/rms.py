@@ -23,7 +23,7 @@ from functools import cached_property
 
 import numpy as np
 
-from .._ties import tolerant_order
+from .._ties import tolerant_smallest
 from ..aircraft.channels import hover_point, to_channels
 from ..aircraft.envelope import cuboid_boundary_points, ellipsoid_boundary_points
 from ..aircraft.frames import body_from_control
@@ -384,7 +384,7 @@ class RMSResult(GridMetrics):
 
     def worst(self, count: int = 10) -> list[dict[str, object]]:
         """The ``count`` directions with the smallest margin, each with its parts."""
-        order = _smallest(self.margin, count)
+        order = tolerant_smallest(self.margin, count)
         return [
             {
                 "index": int(i),
@@ -734,16 +734,3 @@ def plane_sections(result: RMSResult, n_angles: int = 360) -> list[dict[str, obj
             a_d, a_m, a_a, _ = _evaluate(d, result.disturbance, result.ams, req)
             out.append({"pair": (ci, cj), "directions": d2, "a_disturbance": a_d, "a_maneuver": a_m, "a_attainable": a_a})
     return out
-
-
-def _smallest(values: np.ndarray, count: int) -> np.ndarray:
-    """Indices of the ``count`` smallest values, ascending; tied values (mirror directions) in index order."""
-    order = np.argsort(values, kind="stable")
-    if order.size <= count:
-        head = order
-    else:
-        # the prefix up to the count-th value and every value tied with it, re-ordered by the tie rule
-        limit = values[order[count - 1]]
-        slack = 1e-12 * abs(limit) if np.isfinite(limit) else 0.0
-        head = order[: int(np.searchsorted(values[order], limit + slack, side="right"))]
-    return head[tolerant_order(values[head])][:count]
