@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._result import Result
 from .._validate import as_count
 from ..errors import AllocError, InputError
 from ..geometry.ams import AttainableMomentSet
@@ -65,8 +66,8 @@ PRESETS: dict[str, AllocatorSpec] = {
 DEFAULT_METHODS: tuple[str, ...] = ("pinv-clip", "pinv-scale", "rpi", "cgi", "wls", "direct")
 
 
-@dataclass(frozen=True)
-class AllocatorComparison:
+@dataclass(frozen=True, repr=False)
+class AllocatorComparison(Result):
     """The figures of one allocator.
 
     Attributes
@@ -84,8 +85,12 @@ class AllocatorComparison:
     limit_violations : int
         Command entries beyond ``[u_min, u_max]`` over both batches (0 expected).
     seconds_per_demand : float
-        Median over repeats of (time of the inside batch) / n.
+        Median over repeats of (time of the inside batch) / n; a timing,
+        under ``"timings"`` in :meth:`to_dict`.
     """
+
+    _timing_fields = ("seconds_per_demand",)
+    _summary_fields = ("label", "inside_met_share", "outside_error_mean")
 
     label: str
     method: str
@@ -98,22 +103,6 @@ class AllocatorComparison:
     outside_relative_error_mean: float
     limit_violations: int
     seconds_per_demand: float
-
-    def to_dict(self) -> dict[str, object]:
-        """JSON-ready dictionary."""
-        return {
-            "label": self.label,
-            "method": self.method,
-            "coverage": self.coverage.to_dict(),
-            "inside_error_mean": self.inside_error_mean,
-            "inside_error_max": self.inside_error_max,
-            "inside_met_share": self.inside_met_share,
-            "outside_error_mean": self.outside_error_mean,
-            "outside_error_max": self.outside_error_max,
-            "outside_relative_error_mean": self.outside_relative_error_mean,
-            "limit_violations": self.limit_violations,
-            "seconds_per_demand": self.seconds_per_demand,
-        }
 
 
 CSV_HEADER: tuple[str, ...] = (
@@ -134,8 +123,8 @@ CSV_HEADER: tuple[str, ...] = (
 )
 
 
-@dataclass(frozen=True)
-class CompareResult:
+@dataclass(frozen=True, repr=False)
+class CompareResult(Result):
     """Every allocator's figures on one set, with the demands and the plane sections.
 
     Attributes
@@ -167,6 +156,8 @@ class CompareResult:
     errors_outside: dict[str, np.ndarray] = field(repr=False)
     sections: dict[tuple[int, int], dict[str, object]] = field(repr=False)
 
+    _summary_fields = ("labels", "k", "m", "n_demands")
+
     @property
     def labels(self) -> tuple[str, ...]:
         return tuple(row.label for row in self.rows)
@@ -178,8 +169,8 @@ class CompareResult:
                 return r
         raise InputError(f"no allocator {label!r} in this comparison; have: {', '.join(self.labels)}")
 
-    def to_dict(self) -> dict[str, object]:
-        """JSON-ready summary (per-demand arrays are in :meth:`to_npz`)."""
+    def _science(self) -> dict[str, object]:
+        """The summary (per-demand arrays are in :meth:`to_npz`)."""
         return {
             "k": self.k,
             "m": self.m,
@@ -215,8 +206,8 @@ class CompareResult:
             )
         return out
 
-    def to_npz(self, path: object) -> None:
-        """Write the demands, per-allocator errors and sections to an ``.npz`` file (a path or a binary file)."""
+    def _arrays(self) -> dict[str, np.ndarray]:
+        """The demands, per-allocator errors and sections, by name."""
         arrays: dict[str, np.ndarray] = {"inside": self.inside, "outside": self.outside}
         for label in self.labels:
             arrays[f"error_inside/{label}"] = self.errors_inside[label]
@@ -226,7 +217,7 @@ class CompareResult:
             arrays[f"section_{i}_{j}/lam"] = sec["lam"]
             for label, rho in sec["rho"].items():
                 arrays[f"section_{i}_{j}/rho/{label}"] = rho
-        np.savez(path, **arrays)
+        return arrays
 
 
 def uniform_inside(ams: AttainableMomentSet, n: int, rng: np.random.Generator) -> np.ndarray:

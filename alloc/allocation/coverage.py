@@ -38,6 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._result import Result
 from .._validate import as_count, as_directions, as_finite_float
 from ..errors import FlatSetError, InputError
 from ..geometry.ams import AttainableMomentSet
@@ -66,8 +67,8 @@ BISECTION_RTOL: float = 1e-6
 POINTS_PER_DIRECTION: int = 20
 
 
-@dataclass(frozen=True)
-class CoverageResult:
+@dataclass(frozen=True, repr=False)
+class CoverageResult(Result):
     """Share of the AMS volume an allocator reaches.
 
     Attributes
@@ -111,21 +112,7 @@ class CoverageResult:
     tol: float
     bisection_rtol: float
 
-    def to_dict(self) -> dict[str, object]:
-        """JSON-ready dictionary."""
-        return {
-            "method": self.method,
-            "ratio": float(self.ratio),
-            "exact": bool(self.exact),
-            "reach": self.reach,
-            "standard_error": float(self.standard_error),
-            "n": int(self.n),
-            "how": self.how,
-            "volume": float(self.volume),
-            "ams_volume": float(self.ams_volume),
-            "tol": float(self.tol),
-            "bisection_rtol": float(self.bisection_rtol),
-        }
+    _summary_fields = ("method", "ratio", "how", "standard_error")
 
 
 def _met(prepared: Prepared, demands: np.ndarray, tol: float) -> np.ndarray:

@@ -19,6 +19,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .._result import Result
 from .._validate import as_points
 from ..errors import InputError, UnknownMethodError
 from ..geometry import zonotope as zt
@@ -32,8 +33,8 @@ __all__ = ["ALLOCATION_METHODS", "AllocationResult", "direct_allocation", "resol
 ALLOCATION_METHODS: tuple[str, ...] = ("auto", "geometric") + lp.LP_METHODS
 
 
-@dataclass(frozen=True)
-class AllocationResult:
+@dataclass(frozen=True, repr=False)
+class AllocationResult(Result):
     """Result of :func:`direct_allocation` for n demands.
 
     Attributes
@@ -44,20 +45,34 @@ class AllocationResult:
         Boundary scale λ of each demand's ray (>= 1: attainable; ``inf`` for
         a zero demand; NaN where an LP failed).
     achieved : ndarray, shape (n, k)
-        ``origin + min(λ, 1) d``, absolute moment coordinates.
+        ``min(λ, 1) d``: the moment produced, relative to the set's origin
+        (``B u - origin``), as in every allocator's result
+        (:class:`~alloc.allocation.result.AllocatorResult`).
     status : ndarray of str, shape (n,)
         ``"optimal"`` (the solve succeeded, whether or not the demand was
         attainable) or the LP's failure status; :attr:`outcome` tells
         attainable and scaled-back demands apart.
     residual : ndarray, shape (n,)
-        ``max |B u - achieved|`` per demand, recomputed after the solve.
+        ``max |B u - (origin + achieved)|`` per demand, recomputed after the solve.
     """
+
+    _summary_fields = ("n", "n_attainable")
 
     u: np.ndarray
     scale: np.ndarray
     achieved: np.ndarray
     status: np.ndarray
     residual: np.ndarray
+
+    @property
+    def n(self) -> int:
+        """Number of demands."""
+        return int(self.scale.shape[0])
+
+    @property
+    def n_attainable(self) -> int:
+        """Number of demands produced exactly (λ >= 1)."""
+        return int(np.count_nonzero(self.attainable))
 
     @property
     def attainable(self) -> np.ndarray:
@@ -198,6 +213,6 @@ def direct_allocation(ams: AttainableMomentSet, demands: object, *, method: str 
     ok = status == "optimal"
     u[~ok] = np.nan
     u = np.where(np.isnan(u), np.nan, np.clip(u, ams.u_min, ams.u_max))
-    achieved = ams.origin + d * np.where(zero, 0.0, np.minimum(scale, 1.0))[:, None]
-    residual = np.max(np.abs(u @ ams.B.T - achieved), axis=1)
+    achieved = d * np.where(zero, 0.0, np.minimum(scale, 1.0))[:, None]
+    residual = np.max(np.abs(u @ ams.B.T - (ams.origin + achieved)), axis=1)
     return AllocationResult(u, scale, achieved, status, residual)

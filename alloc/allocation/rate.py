@@ -14,12 +14,12 @@ working set (QCAT's default, ``hot_start=True``).  Direct allocation, as in
 
 from __future__ import annotations
 
-import os
 import time
 from dataclasses import dataclass
 
 import numpy as np
 
+from .._result import Result
 from .._validate import as_finite_float, as_matrix, as_points, as_vector
 from ..errors import InputError, ShapeError
 from ..geometry.ams import AttainableMomentSet
@@ -113,8 +113,8 @@ def rate_limited_ams(
     return AttainableMomentSet(ams.B, lo, hi, origin=ams.B @ u_prev)
 
 
-@dataclass(frozen=True)
-class SimulationResult:
+@dataclass(frozen=True, repr=False)
+class SimulationResult(Result):
     """A rate-limited allocation of a demand sequence.
 
     Attributes
@@ -132,7 +132,7 @@ class SimulationResult:
     lower, upper : ndarray, shape (T, m)
         The bounds of each frame.
     seconds : ndarray, shape (T,)
-        Solve time of each frame.
+        Solve time of each frame (a timing: under ``"timings"`` in :meth:`to_dict`).
     """
 
     method: str
@@ -146,36 +146,18 @@ class SimulationResult:
     upper: np.ndarray
     seconds: np.ndarray
 
-    def to_dict(self) -> dict[str, object]:
-        """JSON-ready dictionary."""
-        return {
-            "method": self.method,
-            "t": self.t.tolist(),
-            "u": self.u.tolist(),
-            "achieved": self.achieved.tolist(),
-            "error": self.error.tolist(),
-            "status": self.status.tolist(),
-            "iterations": self.iterations.tolist(),
-            "lower": self.lower.tolist(),
-            "upper": self.upper.tolist(),
-            "seconds": self.seconds.tolist(),
-        }
+    _timing_fields = ("seconds",)
+    _summary_fields = ("method", "n_frames", "n_met")
 
-    def to_npz(self, path: str | os.PathLike[str]) -> None:
-        """Write the arrays to an ``.npz`` file at ``path``."""
-        with open(path, "wb") as fh:
-            np.savez(
-                fh,
-                t=self.t,
-                u=self.u,
-                achieved=self.achieved,
-                error=self.error,
-                status=self.status.astype(str),
-                iterations=self.iterations,
-                lower=self.lower,
-                upper=self.upper,
-                seconds=self.seconds,
-            )
+    @property
+    def n_frames(self) -> int:
+        """Number of frames T."""
+        return int(self.t.shape[0])
+
+    @property
+    def n_met(self) -> int:
+        """Frames whose demand was met within the tolerance."""
+        return int(np.count_nonzero(self.status == "met"))
 
 
 def simulate(

@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
 
 import numpy as np
+
+from .._result import Result
 
 __all__ = ["STATUSES", "AllocatorResult"]
 
@@ -16,8 +17,8 @@ __all__ = ["STATUSES", "AllocatorResult"]
 STATUSES: tuple[str, ...] = ("met", "unmet", "max_iter", "check_failed", "failed")
 
 
-@dataclass(frozen=True)
-class AllocatorResult:
+@dataclass(frozen=True, repr=False)
+class AllocatorResult(Result):
     """Commands for n demands, with what they produce.
 
     Convention: ``demands`` and ``achieved`` are both relative to the set's
@@ -42,7 +43,7 @@ class AllocatorResult:
     active : ndarray of int, shape (n,)
         Active-set size: effectors at a bound (wls: the final working set).
     seconds : float
-        Wall time of the whole batch.
+        Wall time of the whole batch (a timing: under ``"timings"`` in :meth:`to_dict`).
     tol : float
         The moment error below which a demand counts as met.
     """
@@ -62,34 +63,29 @@ class AllocatorResult:
         """Whether each demand was produced within ``tol``, shape (n,)."""
         return self.status == "met"
 
-    def to_dict(self) -> dict[str, object]:
-        """JSON-ready dictionary (arrays as nested lists)."""
+    _timing_fields = ("seconds",)
+    _summary_fields = ("method", "n", "n_met", "tol")
+
+    @property
+    def n(self) -> int:
+        """Number of demands."""
+        return int(self.u.shape[0])
+
+    @property
+    def n_met(self) -> int:
+        """Number of demands met within ``tol``."""
+        return int(np.count_nonzero(self.met))
+
+    def _science(self) -> dict[str, object]:
         return {
             "method": self.method,
             "tol": float(self.tol),
-            "seconds": float(self.seconds),
-            "n": int(self.u.shape[0]),
-            "n_met": int(np.count_nonzero(self.met)),
-            "u": self.u.tolist(),
-            "achieved": self.achieved.tolist(),
-            "error": self.error.tolist(),
-            "status": self.status.tolist(),
-            "iterations": self.iterations.tolist(),
-            "active": self.active.tolist(),
+            "n": self.n,
+            "n_met": self.n_met,
+            "u": self.u,
+            "achieved": self.achieved,
+            "error": self.error,
+            "status": self.status,
+            "iterations": self.iterations,
+            "active": self.active,
         }
-
-    def to_npz(self, path: str | os.PathLike[str]) -> None:
-        """Write the per-demand arrays to an ``.npz`` file at ``path`` (numpy.savez, no pickles)."""
-        with open(path, "wb") as fh:
-            np.savez(
-                fh,
-                u=self.u,
-                achieved=self.achieved,
-                error=self.error,
-                status=self.status.astype(str),
-                iterations=self.iterations,
-                active=self.active,
-                method=np.array(self.method),
-                tol=np.array(self.tol),
-                seconds=np.array(self.seconds),
-            )

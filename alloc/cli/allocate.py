@@ -159,7 +159,7 @@ def _direct_columns(ams, demands: np.ndarray, solver: str) -> tuple[dict[str, np
     res = direct_allocation(ams, demands, method=solver)
     zero = ~np.any(demands != 0.0, axis=1)  # (direct_allocation has checked the shape)
     scale = np.array([None if z else float(v) for z, v in zip(zero, res.scale)], dtype=object)
-    columns = {"u": res.u, "scale": scale, "achieved": res.achieved, "status": res.outcome, "residual": res.residual,
+    columns = {"u": res.u, "scale": scale, "achieved": ams.origin + res.achieved, "status": res.outcome, "residual": res.residual,
                "demand": ams.origin + demands}
     return columns, resolve_allocation_method(ams, solver)
 

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._result import Result
 from .._validate import as_directions
 from ..errors import InputError
 from ..geometry.ams import AttainableMomentSet
@@ -46,8 +47,8 @@ GEOMETRIC_METHODS: tuple[str, ...] = method_names("geometric")
 ALL_METHODS: tuple[str, ...] = method_names()
 
 
-@dataclass(frozen=True)
-class RayResult:
+@dataclass(frozen=True, repr=False)
+class RayResult(Result):
     """Boundary scales of a batch of directions, with how they were found.
 
     Attributes
@@ -60,14 +61,28 @@ class RayResult:
     u : ndarray, shape (n, m) or None
         Effector commands at the boundary point ``origin + λ d`` (LP methods only).
     seconds : ndarray, shape (n,) or None
-        Wall time of each direction's solve (LP methods, one call each).
+        Wall time of each direction's solve (LP methods, one call each); a
+        timing, under ``"timings"`` in :meth:`to_dict`.
     """
+
+    _timing_fields = ("seconds",)
+    _summary_fields = ("method", "n", "n_optimal")
 
     method: str
     scale: np.ndarray
     status: np.ndarray
     u: np.ndarray | None = None
     seconds: np.ndarray | None = None
+
+    @property
+    def n(self) -> int:
+        """Number of directions."""
+        return int(self.scale.shape[0])
+
+    @property
+    def n_optimal(self) -> int:
+        """Number of directions whose λ is valid (status ``"optimal"``)."""
+        return int(np.count_nonzero(self.status == "optimal"))
 
 
 def available_methods() -> tuple[str, ...]:

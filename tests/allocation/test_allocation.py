@@ -15,10 +15,10 @@ LP = [m for m in alloc.available_methods() if m not in ("hrep", "triangles", "qh
 
 
 def check_result(ams: AttainableMomentSet, demands: np.ndarray, res, *, atol: float) -> None:
-    """u within limits, B u = achieved, achieved = origin + min(λ, 1) d."""
+    """u within limits, B u = origin + achieved, achieved = min(λ, 1) d (relative to the origin, as every allocator's)."""
     assert np.all(res.u >= ams.u_min) and np.all(res.u <= ams.u_max)
-    assert_allclose(res.u @ ams.B.T, res.achieved, atol=atol)
-    expected = ams.origin + demands * np.minimum(res.scale, 1.0)[:, None]
+    assert_allclose(res.u @ ams.B.T, ams.origin + res.achieved, atol=atol)
+    expected = demands * np.minimum(res.scale, 1.0)[:, None]
     assert_allclose(res.achieved, expected, atol=atol)
     assert np.max(res.residual) <= atol
 
@@ -84,7 +84,8 @@ def test_hover_point_of_one_sided_rotors():
     res = direct_allocation(ams, [[0.0, 0.0, 0.0], [0.0, 4.0, 0.0]])
     assert_allclose(res.u[0] @ B.T, [2.0, 0.0, 0.0], atol=1e-14)
     assert res.scale[1] == pytest.approx(0.5, rel=1e-14)  # u = (1, 0, 1, 0): roll 2 at thrust 2
-    assert_allclose(res.achieved[1], [2.0, 2.0, 0.0], atol=1e-14)
+    assert_allclose(res.achieved[1], [0.0, 2.0, 0.0], atol=1e-14)  # relative to the origin (2, 0, 0)
+    assert_allclose(res.u[1] @ B.T, [2.0, 2.0, 0.0], atol=1e-14)
 
 
 def test_auto_is_geometric_where_the_facets_exist_and_lp_where_they_do_not(monkeypatch):
