@@ -206,10 +206,10 @@ class Result:
         else:
             np.savez_compressed(file, **arrays)
 
-    def summary(self) -> dict[str, object]:
+    def _headline(self) -> dict[str, object]:
         """The headline values shown by ``repr``, by name."""
         return {name: getattr(self, name) for name in self._summary_fields}
 
     def __repr__(self) -> str:
-        items = ", ".join(f"{k}={_short(v)}" for k, v in self.summary().items())
+        items = ", ".join(f"{k}={_short(v)}" for k, v in self._headline().items())
         return f"{type(self).__name__}({items})"

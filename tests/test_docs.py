@@ -313,7 +313,7 @@ def test_optimize_without_a_feasible_design(tmp_path, monkeypatch, capsys):
     assert data["requirements"]["scales"]["p_dot"] == pytest.approx(math.radians(1000.0), rel=1e-15)  # SI, as documented
     row = next(line for line in (DOCS / "file-formats.md").read_text(encoding="utf-8").splitlines() if line.startswith("| `optimize.json` |"))
     documented = set(re.findall(r"`(\w+)`", row))
-    written = set(data) | set(data["rms"]) | set(data["initial"]) | set(data["initial"]["unique"]) | set(data["seconds"])
+    written = set(data) | set(data["rms"]) | set(data["initial"]) | set(data["initial"]["unique"]) | set(data["timings"])
     assert written <= documented, sorted(written - documented)
 
 

@@ -269,7 +269,7 @@ def test_optimize_reports_every_design_with_three_js_both_condition_numbers_and_
                 "required_scale", "disturbance_scale"} <= set(data[name]), name
     assert data["feasible"] is True and data["infeasible"] == {}
     assert len(data["sweep_deg"]) == len(data["sweep_cost"]) == 601 and {"cost", "cost_hull"} <= set(data["definitions"])
-    assert {"rms", "sweep", "single"} <= set(data["seconds"])
+    assert {"rms", "sweep", "single"} <= set(data["timings"])
 
 
 # ============================================================================ Python API and conventions

@@ -25,7 +25,8 @@ import numpy as np
 TIMING_KEYS = {"seconds", "batch_per_direction_s", "single_call_speedup_vs_scipy", "total_s", "per_call_s", "per_direction_s",
                "speedup_vs_scipy", "speedup_vs_fastest_lp",
                "batch_s", "single_call_s", "one_cost_evaluation", "elapsed_s", "solve_s", "build_s",
-               "provenance"}  # run context: versions, commit, time, command line
+               "provenance",  # run context: versions, commit, time, command line
+               "timings"}  # every result's wall times, beside its science (alloc._result.Result)
 
 COMMANDS = {
     "verify": ["verify", "--directions", "2000", "--single-calls", "50", "--out", "{out}/verify"],
@@ -76,6 +77,8 @@ def _same(a: object, b: object, path: str, diffs: list[str]) -> None:
         return
     if isinstance(a, dict) and isinstance(b, dict):
         for k in sorted(set(a) | set(b)):
+            if (k not in a or k not in b) and k in TIMING_KEYS:
+                continue  # a wall time moved under "timings" is not a difference of the science
             if k not in a or k not in b:
                 diffs.append(f"{path}.{k}: only in {'new' if k not in a else 'base'}")
             else:

@@ -22,6 +22,7 @@ from typing import Protocol
 
 import numpy as np
 
+from .._result import Result
 from ..errors import InputError
 from .frames import body_from_control, flow_angles, gravity_body
 from .plant import Plant
@@ -117,8 +118,8 @@ def aero_forces_moments(plant: Plant, model: AeroModel, v_body: np.ndarray) -> t
     return force, moment
 
 
-@dataclass(frozen=True)
-class TrimResult:
+@dataclass(frozen=True, repr=False)
+class TrimResult(Result):
     """Trim of n air velocities.
 
     Attributes
@@ -160,6 +161,8 @@ class TrimResult:
         The plant's weight m g [N], the unit of :attr:`n_z`.
     """
 
+    _summary_fields = ("n", "n_converged")
+
     v_control: np.ndarray
     phi: np.ndarray
     theta: np.ndarray
@@ -175,6 +178,16 @@ class TrimResult:
     limit: np.ndarray
     limit_ratio: np.ndarray
     weight_n: float
+
+    @property
+    def n(self) -> int:
+        """Number of air velocities trimmed."""
+        return int(self.status.shape[0])
+
+    @property
+    def n_converged(self) -> int:
+        """Trims with status ``"converged"``."""
+        return int(np.count_nonzero(self.converged))
 
     @property
     def converged(self) -> np.ndarray:

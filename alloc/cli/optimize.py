@@ -133,7 +133,7 @@ def run(args: argparse.Namespace) -> int:
         study = design.design_study(problem, mode=args.mode, seed=args.seed, map=pool,
                                     stages=lambda desc, total, unit: stage(desc, total, unit=unit, quiet=args.quiet))
     seconds = {"rms": rms_seconds} | study.seconds
-    data = study.to_dict() | {"plant": plant_record(plant, aero), "seconds": seconds, "requirements": requirements_si(req),
+    data = study.to_dict() | {"plant": plant_record(plant, aero), "timings": seconds, "requirements": requirements_si(req),
                               "units": units_field(problem.channels, note=REPORT_UNITS_NOTE)}
     with writer:  # commits on success, removes the staged files on any error
         writer.discard(*FIGURES)  # an earlier run's figures must not sit beside this run's report

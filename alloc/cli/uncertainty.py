@@ -97,7 +97,7 @@ def run(args: argparse.Namespace) -> int:
                                       map=partial(ex.map, progress=done.update), directional=args.directional)
         kind, workers = ex.kind, ex.workers
     elapsed = time.perf_counter() - t0
-    summary = res.to_dict() | {"executor": kind, "workers": workers, "seconds": elapsed}
+    summary = res.to_dict() | {"executor": kind, "workers": workers, "timings": {"total": elapsed}}
     summary |= {"plant": plant_record(plant, aero), "requirements": requirements_si(req), "units": units_field(req.channels, note=REPORT_UNITS_NOTE)}
     with writer:  # commits on success, removes the staged files on any error
         writer.discard(*FIGURES)  # those not written below

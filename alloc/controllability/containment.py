@@ -43,6 +43,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._helpers import finite_or_none, readonly
+from .._result import Result
 from .._ties import tied_with, tolerant_argmax, tolerant_argmin
 from .._tolerances import SUPPORT_TOL
 from .._validate import as_count, as_matrix, as_points, as_vector
@@ -257,8 +258,8 @@ def _containment_scale(b: np.ndarray, h: np.ndarray, tol: float) -> tuple[float,
 
 # --------------------------------------------------------------------------- results
 
-@dataclass(frozen=True)
-class Binding:
+@dataclass(frozen=True, repr=False)
+class Binding(Result):
     """The certificate of a containment scale: the facet and the point that attain it.
 
     The point ``scale * (point + maneuver_corner)`` (or ``scale * point``
@@ -308,7 +309,7 @@ class Binding:
         """Support value of the tested set on the facet: ``support_disturbance + support_maneuver``."""
         return self.support_disturbance + self.support_maneuver
 
-    def to_dict(self) -> dict[str, object]:
+    def _science(self) -> dict[str, object]:
         """JSON-ready record: plain floats and lists, SI channel units, ``None`` for infinity."""
         return {
             "scale": finite_or_none(self.scale),
@@ -325,8 +326,8 @@ class Binding:
         }
 
 
-@dataclass(frozen=True)
-class ContainmentResult:
+@dataclass(frozen=True, repr=False)
+class ContainmentResult(Result):
     """Exact containment of the disturbance hull D and of D ⊕ M (maneuver box) in the AMS.
 
     All coordinates are relative to ``ams.origin`` (deviations from hover; Δn_z
@@ -361,6 +362,8 @@ class ContainmentResult:
         ``ams.size``, the length scale of the tolerance.
     """
 
+    _summary_fields = ("controllable", "disturbance_scale", "required_scale")
+
     disturbance_scale: float
     required_scale: float
     disturbance_binding: Binding | None
@@ -393,7 +396,7 @@ class ContainmentResult:
         """Whether the whole Minkowski sum D ⊕ M lies in the AMS: ``required_scale >= 1``."""
         return bool(self.required_scale >= 1.0)
 
-    def to_dict(self) -> dict[str, object]:
+    def _science(self) -> dict[str, object]:
         """JSON-ready summary: plain floats, ints and lists, SI channel units, ``None`` for infinity."""
         return {
             "controllable": self.controllable,

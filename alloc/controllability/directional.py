@@ -92,6 +92,7 @@ from itertools import product
 import numpy as np
 
 from .._helpers import readonly
+from .._result import Result
 from .._validate import as_count, as_matrix, as_vector
 from ..errors import InputError, ShapeError
 from ..geometry.ams import AttainableMomentSet
@@ -120,8 +121,8 @@ _SECOND_ORDER_MAX_H = 1.0 / 128
 
 
 # --------------------------------------------------------------------------- result
-@dataclass(frozen=True)
-class DirectionalCertificate:
+@dataclass(frozen=True, repr=False)
+class DirectionalCertificate(Result):
     """A proved interval on ``min over the unit sphere of m(d)`` (eq. 32), with a witness direction.
 
     Attributes
@@ -150,6 +151,8 @@ class DirectionalCertificate:
     seconds : float
         Wall time of the certificate [s].
     """
+
+    _timing_fields = ("seconds",)
 
     lower: float
     upper: float
@@ -186,7 +189,7 @@ class DirectionalCertificate:
         v = self.verdict
         return "undecided" if v is None else ("yes" if v else "no")
 
-    def to_dict(self) -> dict[str, object]:
+    def _science(self) -> dict[str, object]:
         """JSON-ready record: plain floats and lists; ``verdict`` is true, false or null (undecided)."""
         return {
             "lower": float(self.lower),
@@ -201,7 +204,6 @@ class DirectionalCertificate:
             "n_boxes": int(self.n_boxes),
             "n_second_order": int(self.n_second_order),
             "levels": int(self.levels),
-            "seconds": float(self.seconds),
             "definition": ("interval [lower, upper] on the minimum over all unit directions d of "
                            "m(d) = (a_AMS - a_D - a_M) / a_AMS (eq. 32), proved by branch and bound; "
                            "verdict: eq. 31 in every direction (yes when lower >= 0, no when upper < 0)"),

@@ -21,6 +21,7 @@ from itertools import combinations
 
 import numpy as np
 
+from .._result import Result
 from .._ties import tolerant_order
 from ..aircraft.channels import CHANNELS, hover_point
 from ..aircraft.plant import Plant
@@ -162,8 +163,8 @@ def _failed_acai(hs: HoverScale, channels: Sequence[str]) -> float:
     return acai(hs.from_centre, point=hover_point(channels))
 
 
-@dataclass(frozen=True)
-class FailureCase(GridMetrics):
+@dataclass(frozen=True, repr=False)
+class FailureCase(GridMetrics, Result):
     """Margins of one failure case against the RMS, and its three verdicts.
 
     Attributes
@@ -193,6 +194,8 @@ class FailureCase(GridMetrics):
     evidence_reason : str or None
         Why every verdict is undecided (the nominal RMS's failed trims), or None.
     """
+
+    _summary_fields = ("label", "hover_possible", "min_margin", "controllable")
 
     failure: Failure
     label: str
@@ -261,7 +264,7 @@ class FailureCase(GridMetrics):
         """The grid metrics of this case (a lost hover: NaN margins, 100 % failure)."""
         return MarginStats.of(self.margin)
 
-    def to_dict(self) -> dict[str, object]:
+    def _science(self) -> dict[str, object]:
         """JSON-ready row: the case, whether hover is possible (and how far it is lost), the three verdicts, the metrics."""
         cert = self.directional
         return {
@@ -286,8 +289,8 @@ class FailureCase(GridMetrics):
         }
 
 
-@dataclass(frozen=True)
-class FailureAnalysis:
+@dataclass(frozen=True, repr=False)
+class FailureAnalysis(Result):
     """Every failure case of one plant against its RMS.
 
     Attributes
@@ -303,13 +306,20 @@ class FailureAnalysis:
         Whether the directional verdicts were certified (the nominal row's too).
     """
 
+    _summary_fields = ("order", "n_cases")
+
     nominal: RMSResult
     cases: list[FailureCase]
     order: int | None
     directional: bool = False
 
+    @property
+    def n_cases(self) -> int:
+        """Number of failure cases (the nominal row not counted)."""
+        return len(self.cases)
+
     def rows(self) -> list[dict[str, object]]:
-        """The nominal row, then :meth:`FailureCase.to_dict` of each case."""
+        """The nominal row, then each case's row (values as computed: NaN where a lost hover leaves a margin undefined)."""
         nominal = self.nominal
         ex = nominal.exact
         first = {"case": "nominal", "rotors": [], "kind": "none", "hover_possible": True, "hover_violation": 0.0} | nominal.stats.to_dict()
@@ -324,9 +334,9 @@ class FailureAnalysis:
                   "hover_distance": 0.0, "directional_controllable": nominal.directional_controllable,
                   "directional_min_margin": None if cert is None else [float(cert.lower), float(cert.upper)],
                   "grid_controllable": nominal.grid_controllable, "verdict_reason": reasons[0] if reasons else None}
-        return [first] + [c.to_dict() for c in self.cases]
+        return [first] + [c._science() for c in self.cases]
 
-    def to_dict(self) -> dict[str, object]:
+    def _science(self) -> dict[str, object]:
         """JSON-ready (``failures.json``): plant, order, channels, directions, requirements and every row.
 
         Per row the three verdicts (:mod:`alloc.controllability.verdicts`):

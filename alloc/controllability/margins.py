@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._result import Result
 from ..errors import OriginOutsideError
 from ..geometry.ams import AttainableMomentSet
 from ..rays import boundary_scale
@@ -34,8 +35,8 @@ def margins(a_attainable: np.ndarray, a_required: np.ndarray) -> np.ndarray:
     return np.where(a_attainable > 0, m, np.where(a_required > 0, -np.inf, 0.0))
 
 
-@dataclass(frozen=True)
-class MarginStats:
+@dataclass(frozen=True, repr=False)
+class MarginStats(Result):
     """The paper's grid metrics of one margin vector (sampled: they see only the directions given).
 
     Attributes
@@ -48,6 +49,8 @@ class MarginStats:
     grid_controllable : bool
         Equation 31 on these directions: every m >= 0.
     """
+
+    _summary_fields = ("mean_margin", "min_margin", "failure_percent")
 
     n_directions: int
     mean_margin: float
@@ -63,7 +66,7 @@ class MarginStats:
         m = np.asarray(margin, float)
         return cls(int(m.size), float(np.mean(m)), float(np.min(m)), 100.0 * float(np.mean(m < 0)), bool(np.all(m >= 0)))
 
-    def to_dict(self) -> dict[str, object]:
+    def _science(self) -> dict[str, object]:
         """JSON-ready: ``mean_margin``, ``min_margin``, ``failure_percent``."""
         return {"mean_margin": self.mean_margin, "min_margin": self.min_margin, "failure_percent": self.failure_percent}
 

@@ -43,6 +43,7 @@ from itertools import product
 import numpy as np
 
 from .._helpers import finite_or_none
+from .._result import Result
 from .._validate import as_count, as_points, as_vector
 from ..aircraft.envelope import cuboid_boundary_points, ellipsoid_boundary_points
 from ..aircraft.frames import body_from_control
@@ -135,8 +136,8 @@ def disturbance_at(
     return pts, ok, phi, theta
 
 
-@dataclass(frozen=True)
-class RefinementStep:
+@dataclass(frozen=True, repr=False)
+class RefinementStep(Result):
     """One step of the refinement: the sample count, both scales and where they bind.
 
     Attributes
@@ -160,15 +161,15 @@ class RefinementStep:
     required_case: dict[str, object] | None
     n_added: int = 0
 
-    def to_dict(self) -> dict[str, object]:
+    def _science(self) -> dict[str, object]:
         """JSON-ready: plain numbers, ``None`` for an infinite scale."""
         return {"n_points": self.n_points, "disturbance_scale": finite_or_none(self.disturbance_scale),
                 "required_scale": finite_or_none(self.required_scale), "disturbance_case": self.disturbance_case,
                 "required_case": self.required_case, "n_added": self.n_added}
 
 
-@dataclass(frozen=True)
-class RefinementResult:
+@dataclass(frozen=True, repr=False)
+class RefinementResult(Result):
     """The refinement's sequence, its final samples and their exact containment.
 
     Attributes
@@ -195,6 +196,8 @@ class RefinementResult:
         ``"total"`` wall time [s].
     """
 
+    _timing_fields = ("seconds",)
+
     steps: list[RefinementStep]
     exact: ContainmentResult
     points: np.ndarray
@@ -217,12 +220,12 @@ class RefinementResult:
         """Final required scale: an upper bound on that of the continuous envelope × attitude set."""
         return self.exact.required_scale
 
-    def to_dict(self) -> dict[str, object]:
+    def _science(self) -> dict[str, object]:
         """JSON-ready: the sequence, the final scales, how it stopped, and what the numbers bound."""
         return {"steps": [s.to_dict() for s in self.steps], "disturbance_scale": finite_or_none(self.disturbance_scale),
                 "required_scale": finite_or_none(self.required_scale), "n_points": int(self.points.shape[0]),
                 "converged": self.converged, "stop_reason": self.stop_reason, "rtol": self.rtol,
-                "n_failed_trims": self.n_failed_trims, "seconds": dict(self.seconds),
+                "n_failed_trims": self.n_failed_trims,
                 "bound": ("upper: exact scales of sampled true disturbance points; the continuous envelope x attitude set's "
                           "scales are at most these (sampled, not certified from below)")}
 

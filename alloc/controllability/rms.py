@@ -26,6 +26,7 @@ from functools import cached_property
 import numpy as np
 
 from .._helpers import finite_or_none
+from .._result import Result
 from .._ties import tolerant_smallest
 from ..aircraft.plant import Plant
 from ..aircraft.rotors import hover_ams
@@ -45,8 +46,8 @@ from .worst_direction import WorstDirection, worst_margin_direction
 __all__ = ["RMSResult", "analyse"]
 
 
-@dataclass(frozen=True)
-class RMSResult(GridMetrics):
+@dataclass(frozen=True, repr=False)
+class RMSResult(GridMetrics, Result):
     """Required and attainable accelerations along every query direction.
 
     Attributes
@@ -69,6 +70,9 @@ class RMSResult(GridMetrics):
         When True the certified directional verdict is not computed (it is
         undecided, with that reason); default False.
     """
+
+    _timing_fields = ("seconds",)
+    _summary_fields = ("plant_name", "channels", "n_directions", "min_margin", "grid_controllable", "directional_controllable", "controllable")
 
     channels: tuple[str, ...]
     directions: np.ndarray
@@ -314,7 +318,7 @@ class RMSResult(GridMetrics):
                                "ratio = T / T_max (T / T_min below the range). Such points stay in the disturbance set: "
                                "the disturbance exists whether or not the rotors can hold it")}
 
-    def to_dict(self) -> dict[str, object]:
+    def _science(self) -> dict[str, object]:
         """JSON-ready summary (``rms.json``): settings, grid metrics, the three verdicts, worst directions; SI units.
 
         ``grid_controllable``, ``directional_controllable`` and
@@ -351,14 +355,12 @@ class RMSResult(GridMetrics):
             "exact": self.exact_dict(),
             "worst_direction": self.worst_direction.to_dict(channels=self.channels),
             "worst_directions": self.worst(10),
-            "seconds": self.seconds,
             "units": "directions and accelerations in SI: n_z in 1 (deviation from hover), rates in rad/s^2",
         }
 
-    def to_npz(self, file: object) -> None:
-        """Write the per-direction arrays, the disturbance points and the set (``rms.npz``) to a path or binary file."""
-        np.savez_compressed(
-            file,
+    def _arrays(self) -> dict[str, np.ndarray]:
+        """The per-direction arrays, the disturbance points and the set (``rms.npz``)."""
+        return dict(
             directions=self.directions,
             a_disturbance=self.a_disturbance,
             a_maneuver=self.a_maneuver,

@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
+from .._result import Result
 from ..aircraft.plant import Plant
 from ..errors import InputError
 from ..runtime.executor import MapLike, run_map
@@ -128,8 +129,8 @@ def study_levels(req: Requirements, kind: str) -> list:
     return [tuple(max(1, n // 2) for n in c), c, tuple(2 * n for n in c), tuple(4 * n for n in c)]
 
 
-@dataclass(frozen=True)
-class ResolutionStudy:
+@dataclass(frozen=True, repr=False)
+class ResolutionStudy(Result):
     """One of the paper's resolution studies (tables 1 and 2): the same analysis at growing resolution.
 
     Attributes
@@ -141,6 +142,8 @@ class ResolutionStudy:
     requirements : Requirements
     plant_name : str
     """
+
+    _summary_fields = ("kind", "plant_name", "resolutions")
 
     kind: str
     rows: list[tuple[str, RMSResult]]
@@ -159,15 +162,32 @@ class ResolutionStudy:
             return [first] * len(self.rows)
         return [res.directional_verdict for _, res in self.rows]
 
-    def to_dict(self) -> dict[str, object]:
-        """JSON-ready: the settings and each row's three verdicts, grid metrics and wall times."""
+    @property
+    def resolutions(self) -> tuple[str, ...]:
+        """The label of each row (``"12 x 12 x 24"``, ``"10 x 10"``)."""
+        return tuple(label for label, _ in self.rows)
+
+    @property
+    def timings(self) -> dict[str, object]:
+        """Each row's wall times [s] by stage, under ``"rows"`` in row order."""
+        return {"rows": [dict(res.seconds) for _, res in self.rows]}
+
+    def to_dict(self, *, timings: bool = True) -> dict[str, object]:
+        """JSON-ready (see :meth:`Result.to_dict`); the rows' wall times under ``"timings"``."""
+        out = super().to_dict(timings=False)
+        if timings:
+            out["timings"] = self.timings
+        return out
+
+    def _science(self) -> dict[str, object]:
+        """The settings and each row's three verdicts and grid metrics."""
         directional = self.directional_verdicts()
         return {"plant": self.plant_name, "study": self.kind, "requirements": self.requirements.to_dict(), "rows": [
             {"resolution": label, "n_directions": res.n_directions, "mean_margin": res.mean_margin, "min_margin": res.min_margin,
              "failure_percent": res.failure_percent, "grid_controllable": res.grid_controllable,
              "searched_worst_margin": res.worst_direction.margin, "required_scale": res.exact.required_scale,
              "disturbance_scale": res.exact.disturbance_scale, "controllable": res.controllable,
-             "seconds": res.seconds, "directional_controllable": d.value,
+             "directional_controllable": d.value,
              "directional_min_margin": None if d.numbers["lower"] is None else [d.numbers["lower"], d.numbers["upper"]],
              "verdict_reason": next((v.reason for v in (res.grid_verdict, d, res.containment_verdict) if v.reason), None)}
             for (label, res), d in zip(self.rows, directional)],

@@ -20,6 +20,7 @@ import numpy as np
 from scipy import stats
 from scipy.stats import qmc
 
+from .._result import Result
 from .._validate import as_count
 from ..aircraft.plant import UNCERTAIN_PARAMETERS, Aero, Body, LiftingSurface, Plant
 from ..aircraft.trim import AeroModel, default_aero_model
@@ -306,8 +307,8 @@ METRICS: tuple[str, ...] = ("controllable", "required_scale", "disturbance_scale
                             "grid_controllable")
 
 
-@dataclass(frozen=True)
-class UncertaintyResult:
+@dataclass(frozen=True, repr=False)
+class UncertaintyResult(Result):
     """Margins of every sample along every query direction.
 
     Attributes
@@ -331,6 +332,8 @@ class UncertaintyResult:
         Each sample's certified interval [lower, upper] on min m over every
         direction (NaN where not computed; None when the run did not certify).
     """
+
+    _summary_fields = ("plant_name", "sampler", "n_samples", "seed")
 
     margins: np.ndarray
     directions: np.ndarray
@@ -400,7 +403,7 @@ class UncertaintyResult:
             return stats[name]
         raise InputError(f"unknown metric {name!r}; expected one of: {', '.join(stats)}")
 
-    def to_dict(self) -> dict[str, object]:
+    def _science(self) -> dict[str, object]:
         """JSON-ready: mean, MC standard error and 5/50/95 % quantiles of each metric; the verdicts; the settings.
 
         ``controllable`` is P(required_scale >= 1), the exact verdict per
@@ -415,7 +418,7 @@ class UncertaintyResult:
             x = self.metric(name)
             finite = x[np.isfinite(x)]
             out[name] = {
-                "mean": float(np.mean(x)) if finite.size == x.size else float("-inf"),
+                "mean": None if np.any(np.isnan(x)) else float(np.mean(x)),  # -inf is a value (a lost margin); NaN is missing
                 "mc_standard_error": float(np.std(finite, ddof=1) / np.sqrt(finite.size)) if finite.size > 1 else float("nan"),
                 "quantiles_5_50_95": [float(q) for q in _quantiles(x, (0.05, 0.5, 0.95))],
             }
@@ -442,14 +445,14 @@ class UncertaintyResult:
             f"with its Wilson score interval (z = {WILSON_Z:g}, about 95 %)")
         return out
 
-    def to_npz(self, file: object) -> None:
-        """Write the per-sample margins and scales, the sampled parameter values, the per-direction probabilities
-        and their errors, and the directions.
+    def _arrays(self) -> dict[str, np.ndarray]:
+        """The per-sample margins and scales, the sampled parameter values, the per-direction probabilities
+        and their errors, and the directions (what :meth:`to_npz` writes).
 
-        Parameters
-        ----------
-        file : str, path-like or binary file
-            Where :func:`numpy.savez_compressed` writes the arrays ``margins``
+        Returns
+        -------
+        dict of str to ndarray
+            The arrays ``margins``
             (n_samples, n_directions), ``probability``, ``probability_error``,
             ``directions``, ``required_scales``, ``disturbance_scales``
             (n_samples,) and, for each uncertain parameter ``p``, its sampled
@@ -458,9 +461,9 @@ class UncertaintyResult:
         """
         names = sorted(self.samples[0]) if self.samples else []
         values = {f"sample_{p}": np.array([np.atleast_1d(np.asarray(s[p], float)) for s in self.samples]) for p in names}
-        np.savez_compressed(file, margins=self.margins, probability=self.probability, probability_error=self.probability_error,
-                            directions=self.directions, required_scales=self.required_scales,
-                            disturbance_scales=self.disturbance_scales, **values)
+        return dict(margins=self.margins, probability=self.probability, probability_error=self.probability_error,
+                    directions=self.directions, required_scales=self.required_scales,
+                    disturbance_scales=self.disturbance_scales, **values)
 
     def convergence(self, name: str = "failure_percent") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Running mean of a metric over the first N samples and its standard error, for N = 1 .. n.

@@ -28,6 +28,7 @@ import math
 from dataclasses import dataclass, field
 
 from .._helpers import finite_or_none
+from .._result import Result
 
 __all__ = ["PROVES", "VERDICT_NAMES", "Verdict", "finite_or_reason", "trim_evidence_reason", "verdict_word"]
 
@@ -49,8 +50,8 @@ def verdict_word(value: bool | None) -> str:
     return "undecided" if value is None else ("yes" if value else "no")
 
 
-@dataclass(frozen=True)
-class Verdict:
+@dataclass(frozen=True, repr=False)
+class Verdict(Result):
     """One verdict with its numbers and, when undecided, why.
 
     Attributes
@@ -64,6 +65,8 @@ class Verdict:
     reason : str or None
         Why the verdict is undecided (None when it is decided).
     """
+
+    _summary_fields = ("name", "value", "reason")
 
     name: str
     value: bool | None
@@ -81,7 +84,7 @@ class Verdict:
         """``"yes"``, ``"no"`` or ``"undecided"``."""
         return verdict_word(self.value)
 
-    def to_dict(self) -> dict[str, object]:
+    def _science(self) -> dict[str, object]:
         """JSON-ready: ``value`` (true, false or null), ``word``, ``reason``, the numbers and what the verdict proves."""
         return {"value": self.value, "word": self.word, "reason": self.reason,
                 **{k: _plain(v) for k, v in self.numbers.items()}, "proves": PROVES[self.name]}

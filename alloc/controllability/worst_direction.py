@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._helpers import finite_or_none, readonly
+from .._result import Result
 from .._ties import SEARCH_TIE_RTOL, tolerant_argmin, tolerant_smallest
 from .._tolerances import FACING_TOL
 from .._validate import as_count, as_directions, as_vector
@@ -153,8 +154,8 @@ def margin_parts(
 
 
 # --------------------------------------------------------------------------- worst direction
-@dataclass(frozen=True)
-class WorstDirection:
+@dataclass(frozen=True, repr=False)
+class WorstDirection(Result):
     """The direction of smallest eq.-32 margin found by :func:`worst_margin_direction`, with its parts.
 
     Attributes
@@ -179,6 +180,8 @@ class WorstDirection:
         the lexicographically smallest of them, :mod:`alloc._ties`); unit
         vectors, t = 0 when none tied.
     """
+
+    _summary_fields = ("margin", "n_evaluations")
 
     direction: np.ndarray
     margin: float

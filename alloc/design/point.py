@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._helpers import finite_or_none as _finite
+from .._result import Result
 from .cost import INFEASIBLE_COST
 
 __all__ = ["HOVER_LOST_REASON", "DesignPoint", "design_verdicts", "finite_or_none", "verdicts_text"]
@@ -31,8 +32,8 @@ def finite_or_none(value: float) -> float | None:
     return None if value >= INFEASIBLE_COST else _finite(value)
 
 
-@dataclass(frozen=True)
-class DesignPoint:
+@dataclass(frozen=True, repr=False)
+class DesignPoint(Result):
     """A design and its figures of merit: the paper's table 1 columns and what makes them comparable.
 
     Attributes
@@ -72,6 +73,8 @@ class DesignPoint:
         over the distinct query vertices (the grid repeats its poles).
     """
 
+    _summary_fields = ("angles_deg", "cost", "required_scale", "feasible")
+
     angles_deg: list[float]
     cost: float
     condition_number: float
@@ -92,7 +95,7 @@ class DesignPoint:
     feasible: bool = True
     unique: dict[str, float] = field(default_factory=dict)
 
-    def to_dict(self) -> dict[str, object]:
+    def _science(self) -> dict[str, object]:
         """JSON-ready: every attribute under its own name; a J without a finite value is null with ``cost_reason``."""
         data: dict[str, object] = {
             "angles_deg": self.angles_deg,

@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._result import Result
 from .._validate import as_count
 from ..errors import InputError
 from ..runtime.executor import MapLike
@@ -23,8 +24,8 @@ __all__ = ["DEFINITIONS", "STUDY_MODES", "DesignStudy", "ObjectiveDescription", 
 STUDY_MODES: tuple[str, ...] = ("single", "multi", "both")
 
 
-@dataclass(frozen=True)
-class DesignStudy:
+@dataclass(frozen=True, repr=False)
+class DesignStudy(Result):
     """The configuration study of Zhang et al. (2021): sweep, single- and multi-variable optima.
 
     Attributes
@@ -60,6 +61,9 @@ class DesignStudy:
         (:func:`~alloc.design.point.design_verdicts`).
     """
 
+    _timing_fields = ("seconds",)
+    _summary_fields = ("mode", "seed", "feasible")
+
     problem: DesignProblem
     mode: str
     seed: int
@@ -80,7 +84,7 @@ class DesignStudy:
         """Whether every requested optimization stage found a design that meets the constraints."""
         return not self.infeasible
 
-    def to_dict(self) -> dict[str, object]:
+    def _science(self) -> dict[str, object]:
         """JSON-ready: the study's settings, the sweep, each design's figures and the definitions.
 
         A stage without a feasible design is null, with its reason under ``infeasible``;
@@ -109,7 +113,6 @@ class DesignStudy:
             elif name in self.infeasible:
                 data[name] = None
         data["searches"] = {name: dict(info) for name, info in self.searches.items()}
-        data["seconds"] = self.seconds
         data["definitions"] = DEFINITIONS | {"objective_value": str(describe_objective(problem))}
         return data
 

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._result import Result
 from .._validate import as_directions
 from ..errors import InputError
 from ..geometry.ams import AttainableMomentSet
@@ -74,8 +75,8 @@ def relative_error(scale: np.ndarray, reference: np.ndarray, floor: np.ndarray) 
         return np.abs(scale - reference) / np.maximum(np.abs(reference), floor)
 
 
-@dataclass(frozen=True)
-class MethodReport:
+@dataclass(frozen=True, repr=False)
+class MethodReport(Result):
     """Accuracy and timing of one method in a verification run.
 
     Attributes
@@ -114,6 +115,8 @@ class MethodReport:
         (:attr:`over_tol`).  None for the reference itself (its own failures
         count against it).
     """
+
+    _summary_fields = ("method", "max_rel_err", "tolerance", "total_s")
 
     method: str
     scale: np.ndarray
@@ -194,8 +197,8 @@ class MethodReport:
         }
 
 
-@dataclass(frozen=True)
-class VerifyReport:
+@dataclass(frozen=True, repr=False)
+class VerifyReport(Result):
     """All methods of one verification run on one set.
 
     Attributes
@@ -212,6 +215,8 @@ class VerifyReport:
         package is not installed); empty when the caller chose the methods.
     """
 
+    _summary_fields = ("n_directions", "reference", "method_names")
+
     ams: AttainableMomentSet
     directions: np.ndarray
     seed: int | None
@@ -222,6 +227,11 @@ class VerifyReport:
     @property
     def n_directions(self) -> int:
         return int(self.directions.shape[0])
+
+    @property
+    def method_names(self) -> tuple[str, ...]:
+        """The methods run, in run order."""
+        return tuple(self.methods)
 
     def to_dict(self, source: str = "") -> dict[str, object]:
         """JSON-ready report (``verify.json``): the set, every method's summary, every disagreement, notes.
@@ -247,20 +257,20 @@ class VerifyReport:
             },
         }
 
-    def to_npz(self, file: object) -> None:
-        """Write the directions and each method's λ, disagreement and call times (``verify.npz``; ``:`` in names becomes ``_``).
+    def _arrays(self) -> dict[str, np.ndarray]:
+        """The directions and each method's λ, disagreement and call times (``verify.npz``; ``:`` in names becomes ``_``).
 
-        Parameters
-        ----------
-        file : str, path-like or binary file
-            Where :func:`numpy.savez_compressed` writes ``directions`` and, per
-            method, ``scale_<method>``, ``rel_err_<method>`` and ``per_call_s_<method>``.
+        Returns
+        -------
+        dict of str to ndarray
+            ``directions`` and, per method, ``scale_<method>``,
+            ``rel_err_<method>`` and ``per_call_s_<method>``.
         """
         arrays = {"directions": self.directions}
         arrays |= {f"scale_{name}": rep.scale for name, rep in self.methods.items()}
         arrays |= {f"rel_err_{name}": rep.rel_err for name, rep in self.methods.items()}
         arrays |= {f"per_call_s_{name}": rep.per_call_s for name, rep in self.methods.items()}
-        np.savez_compressed(file, **{k.replace(":", "_"): v for k, v in arrays.items()})
+        return {k.replace(":", "_"): v for k, v in arrays.items()}
 
     def disagreements(self, limit: int | None = None) -> list[dict[str, object]]:
         """Every direction over tolerance, each with both values (normally none).

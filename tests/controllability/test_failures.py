@@ -11,6 +11,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 from alloc import AttainableMomentSet
+from alloc._result import jsonable
 from alloc.aircraft import effectiveness_matrix, hover_point, load_plant
 from alloc.cli import main
 from alloc.controllability.failures import Failure, analyse_failures, failed_ams, failed_limits, failure_combinations
@@ -391,8 +392,8 @@ def test_a_lost_hover_case_reports_zero_scales_and_no_margins(quad_analysis):
             and row["hover_violation"] == case.hover_violation > 0
         )
         assert (
-            np.isnan(row["mean_margin"])
-            and np.isnan(row["min_margin"])
+            row["mean_margin"] is None  # undefined: null under the results' null policy
+            and row["min_margin"] is None
             and row["failure_percent"] == 100.0
         )
         assert (
@@ -463,9 +464,9 @@ def test_rows_and_csv_of_an_analysis(quad_analysis):
         first["disturbance_points_outside"] == nominal.exact.disturbance_points_outside
     )
     assert first["acai"] == acai(nominal.ams)
-    assert repr(rows[1:]) == repr(
-        [c.to_dict() for c in quad_analysis.cases]
-    )  # repr: NaN margins compare equal
+    # The rows keep NaN where a lost hover leaves a margin undefined; the dictionaries write it as None.
+    assert [jsonable(r) for r in rows[1:]] == [c.to_dict() for c in quad_analysis.cases]
+    assert any(np.isnan(r["mean_margin"]) for r in rows[1:]) and any(c.to_dict()["mean_margin"] is None for c in quad_analysis.cases)
     data = quad_analysis.to_dict()
     assert list(data) == [
         "plant",
@@ -482,9 +483,7 @@ def test_rows_and_csv_of_an_analysis(quad_analysis):
         and data["order"] == 1
         and data["channels"] == list(nominal.channels)
     )
-    assert data["n_directions"] == nominal.n_directions and repr(data["cases"]) == repr(
-        rows
-    )
+    assert data["n_directions"] == nominal.n_directions and data["cases"] == jsonable(rows)
     assert data["requirements"] == nominal.requirements.to_dict()
     csv = quad_analysis.csv_rows()
     assert csv[0] == [

@@ -209,7 +209,7 @@ def test_worst_keeps_equal_margins_in_direction_order(rolling):
     """Ties are listed by direction index (a stable sort), so the report does not depend on the sort's internals."""
     tied = replace(rolling, margin=np.tile([0.0, 1.0], rolling.n_directions // 2))
     assert [w["index"] for w in tied.worst(12)] == list(range(0, 24, 2))
-    assert rolling.to_dict()["seconds"] == rolling.seconds
+    assert rolling.to_dict()["timings"] == rolling.seconds and "seconds" not in rolling.to_dict()
 
 
 def test_evtol8_result_reports_the_exact_verdict_and_traces_the_binding_case(evtol8):

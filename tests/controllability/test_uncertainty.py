@@ -594,7 +594,7 @@ def test_summary_of_a_hand_result():
         warnings.simplefilter(
             "error"
         )  # one sample: no error estimate, and no "degrees of freedom <= 0" warning
-        assert np.isnan(one.to_dict()["required_scale"]["mc_standard_error"])
+        assert one.to_dict()["required_scale"]["mc_standard_error"] is None  # undefined for one sample: null
     assert one.to_dict()["directions_with_probability_below_1"] == 0
 
 

@@ -220,7 +220,7 @@ def test_study_report_carries_every_setting_and_figure():
     assert set(data) == {"plant", "channels", "rms_source", "rms", "n_rms_directions", "objective", "cost_vertices",
                          "failure_objective", "failure_weight", "direction_kind", "condition_limit", "condition_constrained",
                          "seed", "requirements", "sweep_deg", "sweep_cost", "sweep_condition", "feasible", "infeasible",
-                         "initial", "single", "searches", "seconds", "definitions"}
+                         "initial", "single", "searches", "timings", "definitions"}
     assert data["plant"] == "evtol8" and data["channels"] == ["n_z", "p_dot", "r_dot"] and data["rms_source"] == "projection"
     assert data["rms"] == problem.design_set.to_dict() and data["n_rms_directions"] == 432
     assert data["objective"] == "cost" and data["cost_vertices"] == "hull"
@@ -235,7 +235,7 @@ def test_study_report_carries_every_setting_and_figure():
     for name in ("initial", "single"):  # each design's figures, and its three verdicts computed from them
         assert data[name] == study.points[name].to_dict() | {"verdicts": study.verdicts[name]}
         assert study.verdicts[name] == design_verdicts(problem, study.designs[name], study.points[name])
-    assert data["seconds"] is study.seconds
+    assert data["timings"] == study.seconds and "seconds" not in data
     assert data["definitions"] == DEFINITIONS | {"objective_value": str(describe_objective(problem))}
     assert data["definitions"]["objective_value"] == ("J = sum of 1/lambda over the RMS hull's vertices + 0.5 x mean "
                                                       "one-rotor-inoperative J, under cond(S B) <= 10")
