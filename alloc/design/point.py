@@ -41,7 +41,8 @@ class DesignPoint(Result):
     angles_deg : list of float
         Tilt of each rotor [deg], length n_rotors.
     cost : float
-        J = Σ 1/λ_i over every query vertex (equation 3) [-]; ``INFEASIBLE_COST`` if hover is not attainable.
+        J = Σ 1/λ_i over every query vertex (equation 3) [-]; ``inf`` if hover is not attainable (some λ_i = 0;
+        the optimizer's finite penalty :data:`~alloc.design.cost.INFEASIBLE_COST` appears only in ``objective_value``).
     condition_number : float
         The constrained condition number (the problem's ``condition_definition``) [-].
     failure_percent : float
@@ -50,7 +51,8 @@ class DesignPoint(Result):
         Smallest and mean margin ``m = (a_AMS - a_RMS) / a_AMS`` (equation 32,
         :func:`~alloc.controllability.margins.margins`) over the query vertices [-].
     oei_worst_cost, oei_mean_cost : float
-        Worst and mean J (on the objective's vertex set) over the one-rotor-inoperative cases [-]; NaN if not computed.
+        Worst and mean J (on the objective's vertex set) over the one-rotor-inoperative cases [-]; ``inf`` where a
+        case loses hover; NaN if not computed.
     disturbance_scale, required_scale : float
         Exact containment scales of D and of D ⊕ M in the design's AMS (0 when
         hover is lost); the design is controllable when ``required_scale >= 1``.

@@ -14,6 +14,7 @@ matrix (``condition_definition="force_moment"``).
 
 from __future__ import annotations
 
+import math
 from collections import OrderedDict
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -380,11 +381,12 @@ class DesignProblem:
         stats = MarginStats.of(m)
         unique = MarginStats.of(m[ds.unique_index])
         jf = self.failure_costs(tilts)
+        jf = np.where(jf >= INFEASIBLE_COST, np.inf, jf)  # the figures are the true J: +inf where hover is lost, not the optimizer's penalty
         d_scale, r_scale = self.scales(tilts)
         conds = self.condition_numbers(tilts)
         return DesignPoint(
             angles_deg=[float(v) for v in np.degrees(tilts)],
-            cost=INFEASIBLE_COST if lost else float(np.sum(inverse)),
+            cost=math.inf if lost else float(np.sum(inverse)),
             condition_number=conds[self.condition_definition],
             failure_percent=stats.failure_percent,
             min_margin=stats.min_margin,
@@ -393,8 +395,8 @@ class DesignProblem:
             oei_mean_cost=float(np.mean(jf)),
             disturbance_scale=d_scale,
             required_scale=r_scale,
-            cost_mean=INFEASIBLE_COST if lost else float(np.mean(inverse)),
-            cost_hull=INFEASIBLE_COST if lost else float(np.sum(inverse[ds.hull_index])),
+            cost_mean=math.inf if lost else float(np.mean(inverse)),
+            cost_hull=math.inf if lost else float(np.sum(inverse[ds.hull_index])),
             n_vertices=int(a.size),
             n_hull_vertices=int(ds.hull_index.size),
             condition_number_scaled=conds["scaled"],
@@ -403,7 +405,7 @@ class DesignProblem:
             feasible=self.feasible(tilts),
             unique={
                 "n_vertices": int(ds.unique_index.size),
-                "cost": INFEASIBLE_COST if lost else float(np.sum(inverse[ds.unique_index])),
+                "cost": math.inf if lost else float(np.sum(inverse[ds.unique_index])),
                 "mean_margin": unique.mean_margin,
                 "min_margin": unique.min_margin,
                 "failure_percent": unique.failure_percent,

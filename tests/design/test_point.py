@@ -91,8 +91,9 @@ def test_a_design_without_hover_has_no_finite_figure():
     tilts = np.radians(70.0) * SIGNS
     assert problem.condition_number(tilts) < 100  # not flat
     pt = problem.point(tilts)
-    for value in (pt.cost, pt.cost_mean, pt.cost_hull, pt.unique["cost"], pt.oei_worst_cost, pt.oei_mean_cost, pt.objective_value):
-        assert value == INFEASIBLE_COST
+    for value in (pt.cost, pt.cost_mean, pt.cost_hull, pt.unique["cost"], pt.oei_worst_cost, pt.oei_mean_cost):
+        assert value == math.inf  # the true J: some λ = 0
+    assert pt.objective_value == INFEASIBLE_COST  # what the optimizer minimises: its finite penalty
     assert (pt.disturbance_scale, pt.required_scale) == (0.0, 0.0) == problem.scales(tilts)
     assert pt.failure_percent == 100.0 and pt.min_margin == -math.inf and pt.n_vertices == 432 and not pt.feasible
     data = pt.to_dict()
