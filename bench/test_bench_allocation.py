@@ -88,10 +88,11 @@ def test_direct_allocation(
     radii = demand_radii(n, float(np.median(ref)))
     demands = d * radii[:, None]
     ref_scale = ref / radii[idx]  # λ(c d) = λ(d) / c
+    solver = "hrep" if method == "geometric" else method  # the case keeps its table name; the solver is rays' "hrep"
     check_allocation(
-        alloc.direct_allocation(ams, demands, method=method), ams, demands, idx, ref_scale, method, "before timing"
+        alloc.direct_allocation(ams, demands, solver=solver), ams, demands, idx, ref_scale, method, "before timing"
     )
 
     benchmark.extra_info.update(kind="alloc", k=k, m=m, n=n, method=method)
-    res = run_benchmark(benchmark, lambda: alloc.direct_allocation(ams, demands, method=method), rounds(method, n))
+    res = run_benchmark(benchmark, lambda: alloc.direct_allocation(ams, demands, solver=solver), rounds(method, n))
     check_allocation(res, ams, demands, idx, ref_scale, method, "timed result")

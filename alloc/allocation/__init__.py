@@ -25,7 +25,7 @@ from .compare import (
     compare_allocators,
 )
 from .coverage import CoverageResult, coverage, reach_scale
-from .direct import ALLOCATION_METHODS, AllocationResult, direct_allocation
+from .direct import DIRECT_SOLVERS, AllocationResult, direct_allocation
 from .options import (
     CgiOptions,
     DaisyOptions,
@@ -42,10 +42,10 @@ from .result import STATUSES, AllocatorResult
 
 __all__ = [
     "ACAI_CONVENTIONS",
-    "ALLOCATION_METHODS",
     "ALLOCATOR_METHODS",
     "DEFAULT_METHODS",
     "DEFAULT_RTOL",
+    "DIRECT_SOLVERS",
     "PRESETS",
     "STATUSES",
     "AllocationResult",

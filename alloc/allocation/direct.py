@@ -14,6 +14,7 @@ vectors, so u stays within its limits.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -26,11 +27,15 @@ from ..geometry import zonotope as zt
 from ..geometry.ams import AttainableMomentSet
 from ..rays import hrep_scale, lp, solve_rays
 
-__all__ = ["ALLOCATION_METHODS", "AllocationResult", "direct_allocation", "resolve_allocation_method"]
+__all__ = ["DIRECT_SOLVERS", "AllocationResult", "check_direct_solver", "direct_allocation", "resolve_direct_solver"]
 
-#: ``"auto"`` (the default: ``"geometric"`` when the set's facets were built, else ``"lp:highs"``), the closed form
-#: and every LP method.
-ALLOCATION_METHODS: tuple[str, ...] = ("auto", "geometric") + lp.LP_METHODS
+#: The solvers of direct allocation, named as :mod:`alloc.rays` names its methods: ``"auto"`` (the default:
+#: ``"hrep"`` when the set's facets were built, else ``"lp:highs"``), ``"hrep"`` (the closed form on the
+#: bounding facet) and every LP method.
+DIRECT_SOLVERS: tuple[str, ...] = ("auto", "hrep") + lp.LP_METHODS
+
+#: The name ``"hrep"`` had before the solvers took the ray methods' names; still accepted, with a DeprecationWarning.
+_FORMER_NAMES: dict[str, str] = {"geometric": "hrep"}
 
 
 @dataclass(frozen=True, repr=False)
@@ -153,15 +158,31 @@ def _linear_program(
 ALLOCATION_CHUNK = 65_536
 
 
-def resolve_allocation_method(ams: AttainableMomentSet, method: str) -> str:
-    """The method that runs for ``ams``: ``method``, or for ``"auto"`` ``"geometric"`` when the set's facets exist, else
+def check_direct_solver(solver: object) -> str:
+    """``solver`` if it names a solver of direct allocation (:data:`DIRECT_SOLVERS`), else :class:`UnknownMethodError`.
+
+    The former name ``"geometric"`` gives ``"hrep"`` with a :class:`DeprecationWarning`.
+    """
+    if isinstance(solver, str) and solver in _FORMER_NAMES:
+        new = _FORMER_NAMES[solver]
+        warnings.warn(f"the direct-allocation solver {solver!r} is now called {new!r}, as alloc.rays names it",
+                      DeprecationWarning, stacklevel=3)
+        return new
+    if not isinstance(solver, str) or solver not in DIRECT_SOLVERS:
+        raise UnknownMethodError(f"unknown direct-allocation solver {solver!r}; expected one of: {', '.join(DIRECT_SOLVERS)}")
+    return solver
+
+
+def resolve_direct_solver(ams: AttainableMomentSet, solver: str) -> str:
+    """The solver that runs for ``ams``: ``solver``, or for ``"auto"`` ``"hrep"`` when the set's facets exist, else
     ``"lp:highs"``."""
-    if method == "auto":
-        return "geometric" if ams.facets_available else "lp:highs"
-    return method
+    solver = check_direct_solver(solver)
+    if solver == "auto":
+        return "hrep" if ams.facets_available else "lp:highs"
+    return solver
 
 
-def direct_allocation(ams: AttainableMomentSet, demands: object, *, method: str = "auto") -> AllocationResult:
+def direct_allocation(ams: AttainableMomentSet, demands: object, *, solver: str = "auto") -> AllocationResult:
     """Direct allocation of each demand, relative to ``ams.origin``.
 
     Parameters
@@ -170,13 +191,16 @@ def direct_allocation(ams: AttainableMomentSet, demands: object, *, method: str 
     demands : array_like, shape (n, k) or (k,)
         Demanded moments relative to the origin (e.g. deviations from hover).
         A zero row demands the origin itself.
-    method : str
-        ``"auto"`` (default): ``"geometric"`` when the set's facets were built
+    solver : str
+        How each ray is solved, named as :mod:`alloc.rays` names its methods
+        (``method`` in this package is the allocator, as in
+        :func:`~alloc.allocation.allocate`).  ``"auto"`` (default): ``"hrep"``
+        when the set's facets were built
         (:attr:`AttainableMomentSet.facets_available`), else ``"lp:highs"``.
-        ``"geometric"``: the bounding facet of each ray gives the commands in
+        ``"hrep"``: the bounding facet of each ray gives the commands in
         closed form; effectors outside the facet's generator subset sit at the
         limit given by ``sign(n . g_j)``, the others are solved for.  Or any LP
-        method of :data:`alloc.rays.ALL_METHODS`.
+        method of :data:`alloc.rays.ALL_METHODS` (:data:`DIRECT_SOLVERS`).
 
     Returns
     -------
@@ -184,15 +208,11 @@ def direct_allocation(ams: AttainableMomentSet, demands: object, *, method: str 
     """
     if not isinstance(ams, AttainableMomentSet):
         raise InputError(f"ams must be an AttainableMomentSet; got {type(ams).__name__}")
-    if not isinstance(method, str) or method not in ALLOCATION_METHODS:
-        raise UnknownMethodError(
-            f"unknown allocation method {method!r}; expected one of: {', '.join(ALLOCATION_METHODS)}"
-        )
-    method = resolve_allocation_method(ams, method)
+    method = resolve_direct_solver(ams, solver)
     d = as_points(demands, ams.k, "demands")
     n = d.shape[0]
     if n > ALLOCATION_CHUNK:  # bounded memory: the per-demand work arrays are (chunk x facets)
-        parts = [direct_allocation(ams, d[i:i + ALLOCATION_CHUNK], method=method) for i in range(0, n, ALLOCATION_CHUNK)]
+        parts = [direct_allocation(ams, d[i:i + ALLOCATION_CHUNK], solver=method) for i in range(0, n, ALLOCATION_CHUNK)]
         return AllocationResult(*(np.concatenate([getattr(p, f) for p in parts]) for f in ("u", "scale", "achieved", "status", "residual")))
     size = np.max(np.abs(d), axis=1)
     zero = size == 0.0
@@ -201,7 +221,7 @@ def direct_allocation(ams: AttainableMomentSet, demands: object, *, method: str 
     # overflow however large the demand (λ scales back exactly).
     power = np.exp2(np.floor(np.log2(np.where(zero, 1.0, size))))
     unit = safe / power[:, None]
-    if method == "geometric":
+    if method == "hrep":
         scale, u_b, u_o = _geometric(ams, unit)
         status = np.full(n, "optimal")
     else:

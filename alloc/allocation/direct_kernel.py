@@ -32,7 +32,7 @@ class DirectKernel(Kernel):
 
     def __init__(self, ams: AttainableMomentSet, options: object) -> None:
         super().__init__(ams, options)
-        self._u_origin = direct_allocation(ams, np.zeros((1, ams.k)), method=options.solver).u[0]
+        self._u_origin = direct_allocation(ams, np.zeros((1, ams.k)), solver=options.solver).u[0]
 
     @property
     def u_ref(self) -> np.ndarray:
@@ -44,7 +44,7 @@ class DirectKernel(Kernel):
     ) -> Solved:
         """Direct allocation of ``d`` (n, k) within the position limits, clipped to ``[lo, hi]``; ``u0``/``W0`` are not used."""
         n = d.shape[0]
-        res = direct_allocation(self.ams, d, method=self.options.solver)
+        res = direct_allocation(self.ams, d, solver=self.options.solver)
         failed = (res.status != "optimal") | np.any(np.isnan(res.u), axis=1)
         u = np.where(failed[:, None], self.u_ref, np.nan_to_num(res.u))
         u = np.clip(u, lo, hi)

@@ -207,11 +207,11 @@ class DirectOptions:
     Attributes
     ----------
     solver : str
-        ``"geometric"`` (closed-form facets, default) or an LP method name
-        accepted by :func:`alloc.allocation.direct_allocation`.
+        ``"hrep"`` (closed-form facets, default), ``"auto"`` or an LP method
+        name: a solver of :data:`alloc.allocation.direct.DIRECT_SOLVERS`.
     """
 
-    solver: str = "geometric"
+    solver: str = "hrep"
 
 
 def build_options(method: str, cls: type, options: object) -> object:

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..allocation.direct import ALLOCATION_METHODS
+from ..allocation.direct import DIRECT_SOLVERS
 from ..allocation.registry import ALLOCATORS
 from ..errors import AllocError
 from ._common import (
@@ -26,7 +26,9 @@ __all__ = ["ALLOCATOR_CONVENTION", "ALLOCATOR_NOTES", "CONVENTION", "METHOD_CHOI
 
 #: ``--method`` choices: every allocator of the registry, then the direct-allocation solvers (each meaning
 #: ``direct`` by that solver, as ``--option solver=...`` does).
-METHOD_CHOICES: tuple[str, ...] = tuple(ALLOCATORS) + ALLOCATION_METHODS
+#: The former name of the facet solver ``"hrep"``, still accepted on the command line (and written as ``"hrep"``).
+FORMER_SOLVER_NAMES: dict[str, str] = {"geometric": "hrep"}
+METHOD_CHOICES: tuple[str, ...] = tuple(ALLOCATORS) + DIRECT_SOLVERS + tuple(FORMER_SOLVER_NAMES)
 
 #: How ``alloc allocate`` writes moments (the ``convention`` field of its JSON; the same for its CSV).
 CONVENTION = ("absolute moment coordinates, as B u: demand = origin + the demands file's row (the file's rows are "
@@ -75,9 +77,9 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     a.add_argument("--demands", type=Path, required=True, metavar="FILE",
                    help=".json, .csv or .npy with one demand per row, relative to the set's origin")
     a.add_argument("--method", default="direct", choices=METHOD_CHOICES, metavar="M",
-                   help=f"an allocator ({', '.join(ALLOCATORS)}; default direct, by the solver 'auto': 'geometric' when "
+                   help=f"an allocator ({', '.join(ALLOCATORS)}; default direct, by the solver 'auto': 'hrep' when "
                    "the set's facets fit in memory, else 'lp:highs'), or a direct-allocation solver "
-                   f"({', '.join(ALLOCATION_METHODS)}): direct allocation by it")
+                   f"({', '.join(DIRECT_SOLVERS)}; 'geometric' is the former name of 'hrep'): direct allocation by it")
     option_arg(a, scope="; direct takes solver=NAME (one of the solvers above)")
     a.add_argument("--out", type=Path, metavar="FILE", help="write .json or .csv (by its ending); default: JSON to stdout")
     return a
@@ -131,10 +133,10 @@ def _method_and_options(name: str, options: dict[str, object]) -> tuple[str, obj
     method and its resolved options instance; a refusal names the method and
     the option.
     """
-    if name in ALLOCATION_METHODS:
+    if name in DIRECT_SOLVERS or name in FORMER_SOLVER_NAMES:
         if "solver" in options:
             raise AllocError(f"--method {name} is direct allocation by that solver; --option solver=... names another: give one")
-        return "direct", {"solver": name}
+        return "direct", {"solver": FORMER_SOLVER_NAMES.get(name, name)}
     if name != "direct":
         from ..allocation.registry import resolve_options
 
@@ -146,22 +148,23 @@ def _method_and_options(name: str, options: dict[str, object]) -> tuple[str, obj
     if unknown:
         raise AllocError(f"--option {unknown[0]}=...: method 'direct' has no option {unknown[0]!r}; allowed: solver")
     solver = options.get("solver", "auto")
-    if solver not in ALLOCATION_METHODS:
-        raise AllocError(f"--option solver={solver}: method 'direct' takes a solver from {', '.join(ALLOCATION_METHODS)}")
+    solver = FORMER_SOLVER_NAMES.get(solver, solver) if isinstance(solver, str) else solver
+    if solver not in DIRECT_SOLVERS:
+        raise AllocError(f"--option solver={solver}: method 'direct' takes a solver from {', '.join(DIRECT_SOLVERS)}")
     return "direct", {"solver": solver}
 
 
 def _direct_columns(ams, demands: np.ndarray, solver: str) -> tuple[dict[str, np.ndarray], str]:
     """The columns of direct allocation by ``solver`` and the solver that ran."""
     from ..allocation import direct_allocation
-    from ..allocation.direct import resolve_allocation_method
+    from ..allocation.direct import resolve_direct_solver
 
-    res = direct_allocation(ams, demands, method=solver)
+    res = direct_allocation(ams, demands, solver=solver)
     zero = ~np.any(demands != 0.0, axis=1)  # (direct_allocation has checked the shape)
     scale = np.array([None if z else float(v) for z, v in zip(zero, res.scale)], dtype=object)
     columns = {"u": res.u, "scale": scale, "achieved": ams.origin + res.achieved, "status": res.outcome, "residual": res.residual,
                "demand": ams.origin + demands}
-    return columns, resolve_allocation_method(ams, solver)
+    return columns, resolve_direct_solver(ams, solver)
 
 
 def _allocator_columns(ams, demands: np.ndarray, method: str, options: object):

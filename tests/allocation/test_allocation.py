@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from conftest import random_set
-from numpy.testing import assert_allclose
+from numpy.testing import assert_allclose, assert_array_equal
 
 import alloc
 from alloc import AttainableMomentSet, boundary_scale, direct_allocation, uniform_directions
@@ -43,7 +43,7 @@ def test_lp_allocation_matches_geometric(method):
     d = uniform_directions(30, 3, seed=3)
     demands = d * np.random.default_rng(4).uniform(0.1, 3.0, 30)[:, None]
     geo = direct_allocation(ams, demands)
-    lp = direct_allocation(ams, demands, method=method)
+    lp = direct_allocation(ams, demands, solver=method)
     rtol = 1e-6 if "CLARABEL" in method.upper() else 1e-9
     assert_allclose(lp.scale, geo.scale, rtol=rtol)
     assert_allclose(lp.achieved, geo.achieved, rtol=rtol, atol=rtol * ams.size)
@@ -90,28 +90,40 @@ def test_hover_point_of_one_sided_rotors():
 
 def test_auto_is_geometric_where_the_facets_exist_and_lp_where_they_do_not(monkeypatch):
     """method='auto' (the default) gives the closed form's answer on a set with facets, and the LP's on one whose
-    facets are over the memory limit (where 'geometric' is refused)."""
-    from alloc.allocation.direct import resolve_allocation_method
+    facets are over the memory limit (where 'hrep' is refused)."""
+    from alloc.allocation.direct import resolve_direct_solver
     from alloc.errors import SetTooLargeError
 
     ams = random_set(3, 6, seed=4)
     demands = np.random.default_rng(1).normal(size=(20, 3)) * ams.size
-    assert resolve_allocation_method(ams, "auto") == "geometric"
-    auto, geo = direct_allocation(ams, demands), direct_allocation(ams, demands, method="geometric")
+    assert resolve_direct_solver(ams, "auto") == "hrep"
+    auto, geo = direct_allocation(ams, demands), direct_allocation(ams, demands, solver="hrep")
     assert_allclose(auto.scale, geo.scale, rtol=0, atol=0)
     monkeypatch.setenv("ALLOC_FACET_MEMORY_LIMIT", "1")
     big = AttainableMomentSet(ams.B, ams.u_min, ams.u_max, origin=ams.origin)
-    assert not big.facets_available and resolve_allocation_method(big, "auto") == "lp:highs"
+    assert not big.facets_available and resolve_direct_solver(big, "auto") == "lp:highs"
     with pytest.raises(SetTooLargeError):
-        direct_allocation(big, demands, method="geometric")
+        direct_allocation(big, demands, solver="hrep")
     lp = direct_allocation(big, demands)
     assert_allclose(lp.scale, geo.scale, rtol=1e-9)
 
 
+def test_the_former_solver_name_still_allocates_with_a_warning():
+    """'geometric' was 'hrep' before the solvers took the ray methods' names: the same numbers, and a DeprecationWarning."""
+    ams = random_set(3, 5, seed=1)
+    demands = uniform_directions(20, 3, seed=2)
+    with pytest.warns(DeprecationWarning, match="'geometric' is now called 'hrep'"):
+        old = direct_allocation(ams, demands, solver="geometric")
+    new = direct_allocation(ams, demands, solver="hrep")
+    assert_array_equal(old.u, new.u) and assert_array_equal(old.scale, new.scale)
+
+
 def test_allocation_errors():
     ams = random_set(3, 4, seed=0)
-    with pytest.raises(UnknownMethodError, match=r"unknown allocation method 'pinv'; expected one of: auto, geometric, lp:highs"):
-        direct_allocation(ams, [1.0, 0, 0], method="pinv")
+    with pytest.raises(UnknownMethodError, match=r"unknown direct-allocation solver 'pinv'; expected one of: auto, hrep, lp:highs"):
+        direct_allocation(ams, [1.0, 0, 0], solver="pinv")
+    with pytest.raises(TypeError, match="method"):  # method= is the allocator (allocate); the ray solver is solver=
+        direct_allocation(ams, [1.0, 0, 0], method="hrep")
     with pytest.raises(ShapeError, match=r"demands must have shape \(n, 3\)"):
         direct_allocation(ams, [1.0, 0])
     with pytest.raises(InputError, match=r"ams must be an AttainableMomentSet"):

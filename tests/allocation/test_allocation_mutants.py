@@ -514,7 +514,7 @@ def test_direct_lp_origin_inputs_between_the_plus_minus_e1_boundary_points():
     between them: u_o = (2.5 (1, -1, 1) + 1.5 (-1, 1, -1)) / 4 = (0.25, -0.25, 0.25)."""
     B = np.array([[1.0, 0.0, 1.0], [0.0, 1.0, 1.0]])
     ams = AttainableMomentSet(B, -np.ones(3), np.ones(3), origin=[0.5, 0.0])
-    res = direct_allocation(ams, [[0.0, 0.0], [3.0, 0.0]], method="lp:highs")
+    res = direct_allocation(ams, [[0.0, 0.0], [3.0, 0.0]], solver="lp:highs")
     assert_allclose(res.u[0], [0.25, -0.25, 0.25], rtol=0, atol=1e-9)
     assert_allclose(res.u[1], [1.0, -1.0, 1.0], rtol=0, atol=1e-9)
     assert res.scale[1] == pytest.approx(0.5, rel=1e-9)
@@ -523,7 +523,7 @@ def test_direct_lp_origin_inputs_between_the_plus_minus_e1_boundary_points():
 def test_direct_lp_origin_inputs_when_the_scales_sum_to_one():
     """Box [-0.5, 0.5]^2, B = I: +-e_1 reach the boundary at lambda = 0.5 each (sum 1); u_o = 0."""
     ams = box([-0.5, -0.5], [0.5, 0.5])
-    res = direct_allocation(ams, [[0.0, 0.0]], method="lp:highs")
+    res = direct_allocation(ams, [[0.0, 0.0]], solver="lp:highs")
     assert_allclose(res.u, [[0.0, 0.0]], rtol=0, atol=1e-12)
 
 
@@ -531,7 +531,7 @@ def test_direct_lp_flat_set_with_e1_outside_the_span():
     """Channel 0 is never produced (row of zeros): +-e_1 both have lambda = 0 and the origin's commands are the
     LP's own; they still produce the origin (0, 0.5)."""
     ams = AttainableMomentSet(np.array([[0.0, 0.0, 0.0], [1.0, 2.0, 1.0]]), -np.ones(3), np.ones(3), origin=[0.0, 0.5])
-    res = direct_allocation(ams, [[0.0, 0.0]], method="lp:highs")
+    res = direct_allocation(ams, [[0.0, 0.0]], solver="lp:highs")
     assert np.all(np.isfinite(res.u))
     assert_allclose(res.u @ ams.B.T, [[0.0, 0.5]], rtol=0, atol=1e-12)
 
@@ -553,7 +553,7 @@ def test_direct_lp_origin_failure_is_reported(monkeypatch):
     real = direct_module.lp.make_lp_solver
     monkeypatch.setattr(direct_module.lp, "make_lp_solver", lambda method, ams, warm_start=True: _FailingSolver(real(method, ams, warm_start=warm_start)))
     with pytest.raises(InputError, match=r"^method 'lp:highs' could not allocate the origin \(optimal, infeasible\)$"):
-        direct_allocation(box([-1.0] * 2, [1.0] * 2), [[0.5, 0.0]], method="lp:highs")
+        direct_allocation(box([-1.0] * 2, [1.0] * 2), [[0.5, 0.0]], solver="lp:highs")
 
 
 def test_direct_geometric_origin_inputs_of_rank_one_and_rank_zero_sets():
@@ -568,14 +568,14 @@ def test_direct_geometric_origin_inputs_of_rank_one_and_rank_zero_sets():
     assert_array_equal(res.scale, [np.inf, 0.0])
 
 
-@pytest.mark.parametrize("method", ["geometric", "lp:highs"])
+@pytest.mark.parametrize("method", ["hrep", "lp:highs"])
 def test_direct_zero_and_tiny_demands_without_warnings(method):
     """Cube: a zero demand gives scale inf and u = 0; 1e-320 (subnormal) has lambda = 1/1e-320, beyond float64:
     inf, and u = 0 + (u_b - 0)/inf = 0.  No RuntimeWarning on the way; residual per demand, shape (n,)."""
     ams = box([-1.0] * 3, [1.0] * 3)
     ctx = strict()
     try:
-        res = direct_allocation(ams, [[0.0, 0.0, 0.0], [1e-320, 0.0, 0.0], [2.0, 0.0, 0.0]], method=method)
+        res = direct_allocation(ams, [[0.0, 0.0, 0.0], [1e-320, 0.0, 0.0], [2.0, 0.0, 0.0]], solver=method)
     finally:
         ctx.__exit__(None, None, None)
     assert_array_equal(res.scale[:2], [np.inf, np.inf])
@@ -591,11 +591,11 @@ def test_direct_allocation_in_blocks_equals_one_block(monkeypatch):
     ams = box([-1.0, -2.0, -1.0], [3.0, 2.0, 1.0])
     d = np.array([[8.0, 1.0, 0.0], [0.5, 0.5, 0.5], [0.0, 0.0, 0.0], [-4.0, 4.0, 1.0], [0.1, -0.2, 0.3], [1.0, 1.0, 1.0], [-1.0, 0.0, 0.0]])
     whole = direct_allocation(ams, d)
-    whole_lp = direct_allocation(ams, d, method="lp:highs")
+    whole_lp = direct_allocation(ams, d, solver="lp:highs")
     monkeypatch.setattr(direct_module, "ALLOCATION_CHUNK", 3)
     for rows in (slice(None), slice(0, 3)):
         parts = direct_allocation(ams, d[rows])
-        parts_lp = direct_allocation(ams, d[rows], method="lp:highs")
+        parts_lp = direct_allocation(ams, d[rows], solver="lp:highs")
         for field in ("u", "scale", "achieved", "status", "residual"):
             assert_array_equal(getattr(parts, field), getattr(whole, field)[rows], err_msg=field)
             assert_array_equal(getattr(parts_lp, field), getattr(whole_lp, field)[rows], err_msg=field)

@@ -13,11 +13,11 @@ AMS = AttainableMomentSet(B, -np.ones(8), np.ones(8))
 D = np.random.default_rng(1).normal(size=(300, 3))
 
 
-@pytest.mark.parametrize("method", ["geometric", "lp:highs"])
+@pytest.mark.parametrize("method", ["hrep", "lp:highs"])
 def test_demands_scaled_by_powers_of_two_give_exactly_scaled_lambda(method):
-    ref = direct_allocation(AMS, D[:40], method=method)
+    ref = direct_allocation(AMS, D[:40], solver=method)
     for e in (-900, -60, 60, 900):
-        res = direct_allocation(AMS, D[:40] * 2.0**e, method=method)
+        res = direct_allocation(AMS, D[:40] * 2.0**e, solver=method)
         assert np.array_equal(res.scale, ref.scale / 2.0**e)
         assert np.array_equal(res.status, ref.status)
 

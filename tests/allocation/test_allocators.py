@@ -484,7 +484,7 @@ def test_simulate_without_binding_rates_equals_batch_and_hot_start():
 
 
 def test_direct_solver_name_checked():
-    with pytest.raises(UnknownMethodError, match="unknown allocation method 'simplex'"):
+    with pytest.raises(UnknownMethodError, match="unknown direct-allocation solver 'simplex'"):
         allocate(cube(), [0.1, 0, 0], method="direct", options={"solver": "simplex"})
 
 

@@ -155,7 +155,7 @@ def test_allocate_runs_any_allocator_with_its_options(method, options, demands, 
         (["--method", "wls", "--option", "gama=1"], r"--method wls: unknown option\(s\) 'gama' for method 'wls'"),
         (["--method", "wls", "--option", "gamma=0"], r"--method wls: gamma must be positive; got 0"),
         (["--method", "direct", "--option", "gamma=1"], r"method 'direct' has no option 'gamma'; allowed: solver"),
-        (["--option", "solver=simplex"], r"--option solver=simplex: method 'direct' takes a solver from auto, geometric"),
+        (["--option", "solver=simplex"], r"--option solver=simplex: method 'direct' takes a solver from auto, hrep"),
         (["--method", "geometric", "--option", "solver=auto"], r"--method geometric is direct allocation by that solver"),
     ],
 )

@@ -260,7 +260,7 @@ def test_running_out_of_memory_is_one_line_and_status_2(tmp_path, capsys, monkey
     assert err.startswith("alloc: error: the run needs more memory") and err.count("\n") == 1
 
 
-@pytest.mark.parametrize("command, key, runs", [("scale", "directions", "hrep"), ("allocate", "demands", "geometric")])
+@pytest.mark.parametrize("command, key, runs", [("scale", "directions", "hrep"), ("allocate", "demands", "hrep")])
 def test_method_auto_is_the_default_and_the_output_names_what_ran(command, key, runs, tmp_path, monkeypatch):
     """``--method auto`` exists where the API has it and is the default: the closed form where the set's facets fit
     in memory, ``lp:highs`` where they do not (ALLOC_FACET_MEMORY_LIMIT); the JSON names the method that ran."""

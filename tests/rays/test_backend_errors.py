@@ -445,7 +445,7 @@ def test_direct_allocation_lp_failure_is_solver_failed(ams, highspy, monkeypatch
 
     monkeypatch.setattr(highspy.Highs, "passModel", lambda self, lp: highspy.HighsStatus.kError)
     with pytest.raises(SolverFailedError) as info:
-        direct_allocation(ams, DIRECTIONS, method="lp:highs")
+        direct_allocation(ams, DIRECTIONS, solver="lp:highs")
     assert_solver_failed(info, "lp:highs")
 
 
@@ -453,6 +453,6 @@ def test_direct_allocation_one_demand_failed(ams, highspy, monkeypatch):
     from alloc.allocation import direct_allocation
 
     monkeypatch.setattr(highspy.Highs, "run", fail_on_call(1, highspy.Highs.run, lambda self: highspy.HighsStatus.kError))
-    res = direct_allocation(ams, DIRECTIONS, method="lp:highs")
+    res = direct_allocation(ams, DIRECTIONS, solver="lp:highs")
     assert list(res.status) == ["optimal", "failed", "optimal"]
     assert np.all(np.isnan(res.u[1])) and np.all(np.isfinite(res.u[[0, 2]]))

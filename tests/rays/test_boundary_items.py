@@ -52,11 +52,11 @@ def test_direct_allocation_reaches_an_attainable_demand_from_the_vertex():
     error of 338,534.75)."""
     ams = _vertex_set()
     demand = 1.5 * MIXED[:, 0]
-    for method in ("geometric", "lp:highs"):
-        res = direct_allocation(ams, demand, method=method)
+    for method in ("hrep", "lp:highs"):
+        res = direct_allocation(ams, demand, solver=method)
         assert res.status[0] == "optimal"
         assert res.scale[0] == pytest.approx(2.0 / 1.5, rel=1e-9)
-    res = direct_allocation(ams, demand, method="lp:highs")
+    res = direct_allocation(ams, demand, solver="lp:highs")
     assert_allclose(res.u[0] @ ams.B.T, ams.origin + demand, rtol=0, atol=1e-9 * ams.size)
 
 
