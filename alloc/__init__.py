@@ -16,6 +16,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 from ._lazy import lazy_exports
+from ._result import Result
 from .allocation import ALLOCATOR_METHODS, AllocationResult, acai, allocate, compare_allocators, coverage, direct_allocation
 from .errors import AllocError
 from .geometry import AttainableMomentSet, uniform_directions
@@ -37,8 +38,8 @@ if TYPE_CHECKING:
 
 __version__ = "0.1.0"
 
-_EAGER = ("ALL_METHODS", "ALLOCATOR_METHODS", "AllocError", "AllocationResult", "AttainableMomentSet", "RayResult", "acai", "allocate", "available_methods",
-          "boundary_scale", "compare_allocators", "coverage", "direct_allocation", "solve_rays", "uniform_directions")
+_EAGER = ("ALL_METHODS", "ALLOCATOR_METHODS", "AllocError", "AllocationResult", "AttainableMomentSet", "RayResult", "Result", "acai", "allocate",
+          "available_methods", "boundary_scale", "compare_allocators", "coverage", "direct_allocation", "solve_rays", "uniform_directions")
 _LAZY: dict[str, tuple[str, ...]] = {
     ".aircraft": ("effectiveness_matrix", "hover_ams", "load_plant"),
     ".runtime.files": ("load_set",),

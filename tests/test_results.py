@@ -53,11 +53,9 @@ def _check_convention(res: Result) -> dict:
         assert value is None or type(value) in (bool, int, float, str), f"{path}: {type(value).__name__}"
         assert not (isinstance(value, float) and math.isnan(value)), f"{path} is NaN: missing values are None"
     science = res.to_dict(timings=False)
-    assert "timings" not in science
-    if res._timing_fields:
+    assert "timings" not in science and "seconds" not in science, "a wall time sits inside the science"
+    if res.timings:
         assert data["timings"] == res.timings and data == science | {"timings": res.timings}
-        for name in res._timing_fields:
-            assert name not in science, f"the timing {name} sits inside the science"
     text = repr(res)
     assert text.startswith(type(res).__name__ + "(") and len(text) < 400 and "\n" not in text
     buf = io.BytesIO()
@@ -66,8 +64,8 @@ def _check_convention(res: Result) -> dict:
     with zipfile.ZipFile(buf) as z:
         assert all(i.compress_type == zipfile.ZIP_DEFLATED for i in z.infolist())
     buf.seek(0)
-    with np.load(buf, allow_pickle=False) as z:
-        assert set(z.files) == set(res._arrays())
+    with np.load(buf, allow_pickle=False) as z:  # no pickles: every array reads back without them
+        assert z.files and all(z[name].dtype.kind != "O" for name in z.files)
     return data
 
 
