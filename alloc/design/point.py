@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._helpers import finite_or_none as _finite
+from .._result import Result
 from .cost import INFEASIBLE_COST
 
 __all__ = ["HOVER_LOST_REASON", "DesignPoint", "design_verdicts", "finite_or_none", "verdicts_text"]
@@ -31,8 +32,8 @@ def finite_or_none(value: float) -> float | None:
     return None if value >= INFEASIBLE_COST else _finite(value)
 
 
-@dataclass(frozen=True)
-class DesignPoint:
+@dataclass(frozen=True, repr=False)
+class DesignPoint(Result):
     """A design and its figures of merit: the paper's table 1 columns and what makes them comparable.
 
     Attributes
@@ -40,7 +41,8 @@ class DesignPoint:
     angles_deg : list of float
         Tilt of each rotor [deg], length n_rotors.
     cost : float
-        J = Σ 1/λ_i over every query vertex (equation 3) [-]; ``INFEASIBLE_COST`` if hover is not attainable.
+        J = Σ 1/λ_i over every query vertex (equation 3) [-]; ``inf`` if hover is not attainable (some λ_i = 0;
+        the optimizer's finite penalty :data:`~alloc.design.cost.INFEASIBLE_COST` appears only in ``objective_value``).
     condition_number : float
         The constrained condition number (the problem's ``condition_definition``) [-].
     failure_percent : float
@@ -49,7 +51,8 @@ class DesignPoint:
         Smallest and mean margin ``m = (a_AMS - a_RMS) / a_AMS`` (equation 32,
         :func:`~alloc.controllability.margins.margins`) over the query vertices [-].
     oei_worst_cost, oei_mean_cost : float
-        Worst and mean J (on the objective's vertex set) over the one-rotor-inoperative cases [-]; NaN if not computed.
+        Worst and mean J (on the objective's vertex set) over the one-rotor-inoperative cases [-]; ``inf`` where a
+        case loses hover; NaN if not computed.
     disturbance_scale, required_scale : float
         Exact containment scales of D and of D ⊕ M in the design's AMS (0 when
         hover is lost); the design is controllable when ``required_scale >= 1``.
@@ -72,6 +75,8 @@ class DesignPoint:
         over the distinct query vertices (the grid repeats its poles).
     """
 
+    _summary_fields = ("angles_deg", "cost", "required_scale", "feasible")
+
     angles_deg: list[float]
     cost: float
     condition_number: float
@@ -92,7 +97,7 @@ class DesignPoint:
     feasible: bool = True
     unique: dict[str, float] = field(default_factory=dict)
 
-    def to_dict(self) -> dict[str, object]:
+    def _science(self) -> dict[str, object]:
         """JSON-ready: every attribute under its own name; a J without a finite value is null with ``cost_reason``."""
         data: dict[str, object] = {
             "angles_deg": self.angles_deg,
