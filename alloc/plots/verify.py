@@ -82,6 +82,19 @@ def _floor_labelled_log_axis(axis: Axis, floor: float, top: float) -> None:
     axis.set_major_formatter(FuncFormatter(lambda x, _pos: "0" if abs(x / floor - 1) < 1e-6 else f"1e{np.log10(x):.0f}"))
 
 
+def _title_and_legend(ax: Axes, title: str, *, owned: bool, legend: bool) -> None:
+    """On a figure of its own: the title (wrapped) and the legend (below the axes) are the figure's; on the caller's
+    axes, the axes' own, leaving the caller's figure-level title and legends alone."""
+    if owned:
+        if legend:
+            ax.figure.legend(loc="outside lower center", ncol=2, fontsize=8, frameon=False)
+        wrapped_suptitle(ax.figure, title)
+        return
+    if legend:
+        ax.legend(fontsize=8)
+    ax.set_title(title, fontsize=10)
+
+
 def draw_scale_agreement(
     reference_name: str,
     reference: np.ndarray,
@@ -215,13 +228,7 @@ def draw_time_histogram(times: dict[str, np.ndarray], *, title: str, ax: Axes | 
     ax.set_xlabel("time per single-direction call (log)")
     ax.set_ylabel("share of the method's calls per bin [%]")
     ax.grid(alpha=0.3, which="both")
-    if owned:
-        fig = ax.figure
-        fig.legend(loc="outside lower center", ncol=2, fontsize=8, frameon=False)
-        wrapped_suptitle(fig, title)
-    else:
-        ax.legend(fontsize=8)
-        ax.set_title(title, fontsize=10)
+    _title_and_legend(ax, title, owned=owned, legend=True)
     return ax
 
 
@@ -290,10 +297,7 @@ def draw_error_histogram(
     ax.set_xlabel(f"relative disagreement |λ − λ_ref| / λ_ref (log; exact 0 drawn at {ERROR_FLOOR:.0e}, labelled 0)")
     ax.set_ylabel("method (bars: share of its directions, scaled per row)", fontsize=9)
     ax.grid(alpha=0.3, axis="x")
-    if owned:
-        wrapped_suptitle(ax.figure, title)
-    else:
-        ax.set_title(title, fontsize=10)
+    _title_and_legend(ax, title, owned=owned, legend=False)
     return ax
 
 
