@@ -15,6 +15,7 @@ import itertools
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -27,6 +28,9 @@ from ..rays import boundary_scale
 from .allocate import Prepared, default_tol
 from .coverage import CoverageResult, coverage, reach_scale
 from .registry import ALLOCATORS, WLS_PRESET_GAMMA, check_method, resolve_options
+
+if TYPE_CHECKING:
+    from matplotlib.figure import FigureBase
 
 __all__ = [
     "DEFAULT_METHODS",
@@ -218,6 +222,29 @@ class CompareResult(Result):
             for label, rho in sec["rho"].items():
                 arrays[f"section_{i}_{j}/rho/{label}"] = rho
         return arrays
+
+    def plot(self, ams: AttainableMomentSet, *, channels: Sequence[str] | None = None, title: str | None = None, fig: FigureBase | None = None) -> FigureBase:
+        """Each allocator's reach against the AMS section in every channel-pair plane (:func:`alloc.plots.draw_compare`).
+
+        Parameters
+        ----------
+        ams : AttainableMomentSet
+            The set the comparison ran on (the result keeps its sections, not the set).
+        channels : sequence of str, optional
+            Axis names (``x1, x2, ...`` when None).
+        title : str, optional
+        fig : matplotlib.figure.Figure or SubFigure, optional
+            Where to draw (a new Figure when None).
+
+        Returns
+        -------
+        matplotlib.figure.FigureBase
+            The figure drawn on (``fig``, or a new Figure on matplotlib's
+            object API: the user's pyplot backend is not touched).
+        """
+        from ..plots import draw_compare
+
+        return draw_compare(self, ams, channels=channels, title=title, fig=fig)
 
 
 def uniform_inside(ams: AttainableMomentSet, n: int, rng: np.random.Generator) -> np.ndarray:

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -25,6 +26,11 @@ from ..errors import InputError, ShapeError
 from ..geometry.ams import AttainableMomentSet
 from ._core import check_bounds
 from .allocate import Prepared, default_tol
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+
+    from matplotlib.figure import FigureBase
 
 __all__ = ["SimulationResult", "check_rate_limits", "frame_bounds", "rate_limited_ams", "simulate"]
 
@@ -158,6 +164,29 @@ class SimulationResult(Result):
     def n_met(self) -> int:
         """Frames whose demand was met within the tolerance."""
         return int(np.count_nonzero(self.status == "met"))
+
+    def plot(self, demands: object, *, channels: Sequence[str] | None = None, title: str | None = None, fig: FigureBase | None = None) -> FigureBase:
+        """Achieved against demanded per channel, and each input inside its moving limits (:func:`alloc.plots.draw_simulation`).
+
+        Parameters
+        ----------
+        demands : array_like, shape (T, k)
+            The demanded sequence the run was given (relative to the origin, as :attr:`achieved`).
+        channels : sequence of str, optional
+            Channel names (``x1, x2, ...`` when None).
+        title : str, optional
+        fig : matplotlib.figure.Figure or SubFigure, optional
+            Where to draw (a new Figure when None).
+
+        Returns
+        -------
+        matplotlib.figure.FigureBase
+            The figure drawn on (``fig``, or a new Figure on matplotlib's
+            object API: the user's pyplot backend is not touched).
+        """
+        from ..plots import draw_simulation
+
+        return draw_simulation(self, demands, channels=channels, title=title, fig=fig)
 
 
 def simulate(

@@ -18,6 +18,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from itertools import combinations
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -35,6 +36,9 @@ from .margins import GridMetrics, HoverScale, MarginStats, hover_scale, margins
 from .requirements import Requirements
 from .rms import RMSResult, analyse
 from .verdicts import finite_or_reason
+
+if TYPE_CHECKING:
+    from matplotlib.figure import FigureBase
 
 __all__ = ["FAILURE_KINDS", "Failure", "FailureAnalysis", "FailureCase", "analyse_failures", "failed_ams", "failed_limits", "failure_combinations"]
 
@@ -367,6 +371,25 @@ class FailureAnalysis(Result):
                         "" if interval[0] is None else repr(interval[0]), "" if interval[1] is None else repr(interval[1]),
                         r["grid_controllable"]])
         return out
+
+    def plot(self, *, title: str | None = None, fig: FigureBase | None = None) -> FigureBase:
+        """Every failure case against the nominal plant (:func:`alloc.plots.draw_failure_cases`).
+
+        Parameters
+        ----------
+        title : str, optional
+        fig : matplotlib.figure.Figure or SubFigure, optional
+            Where to draw (a new Figure when None).
+
+        Returns
+        -------
+        matplotlib.figure.FigureBase
+            The figure drawn on (``fig``, or a new Figure on matplotlib's
+            object API: the user's pyplot backend is not touched).
+        """
+        from ..plots import draw_failure_cases
+
+        return draw_failure_cases(self, title=title, fig=fig)
 
 
 def failure_combinations(plant: Plant, order: int = 1, kind: str = "off", value: float = 0.0) -> list[Failure]:

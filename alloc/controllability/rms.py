@@ -22,6 +22,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -42,6 +43,9 @@ from .margins import GridMetrics, MarginStats, margins
 from .requirements import Requirements
 from .verdicts import Verdict, finite_or_reason, trim_evidence_reason
 from .worst_direction import WorstDirection, worst_margin_direction
+
+if TYPE_CHECKING:
+    from matplotlib.figure import FigureBase
 
 __all__ = ["RMSResult", "analyse"]
 
@@ -373,6 +377,25 @@ class RMSResult(GridMetrics, Result):
             u_max=self.ams.u_max,
             origin=self.ams.origin,
         )
+
+    def plot(self, *, title: str | None = None, fig: FigureBase | None = None) -> FigureBase:
+        """The paper's figure 5 (:func:`alloc.plots.draw_rms_cross_sections`): RMS and AMS in every channel-pair plane.
+
+        Parameters
+        ----------
+        title : str, optional
+        fig : matplotlib.figure.Figure or SubFigure, optional
+            Where to draw (a new Figure when None).
+
+        Returns
+        -------
+        matplotlib.figure.FigureBase
+            The figure drawn on (``fig``, or a new Figure on matplotlib's
+            object API: the user's pyplot backend is not touched).
+        """
+        from ..plots import draw_rms_cross_sections
+
+        return draw_rms_cross_sections(self, title=title, fig=fig)
 
 
 def _evaluate(

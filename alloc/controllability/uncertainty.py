@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy import stats
@@ -29,6 +30,9 @@ from ..runtime.executor import MapLike, run_map
 from .margins import margin_stats_per_row
 from .requirements import Requirements
 from .rms import analyse
+
+if TYPE_CHECKING:
+    from matplotlib.figure import FigureBase
 
 __all__ = [
     "SAMPLERS",
@@ -488,6 +492,25 @@ class UncertaintyResult(Result):
         sq = np.cumsum(x**2) / n
         var = np.maximum(sq - mean**2, 0.0) * n / np.maximum(n - 1, 1)
         return n, mean, np.sqrt(var / n)
+
+    def plot(self, *, title: str | None = None, fig: FigureBase | None = None) -> FigureBase:
+        """The Monte Carlo convergence and per-direction probabilities (:func:`alloc.plots.draw_uncertainty`).
+
+        Parameters
+        ----------
+        title : str, optional
+        fig : matplotlib.figure.Figure or SubFigure, optional
+            Where to draw (a new Figure when None).
+
+        Returns
+        -------
+        matplotlib.figure.FigureBase
+            The figure drawn on (``fig``, or a new Figure on matplotlib's
+            object API: the user's pyplot backend is not touched).
+        """
+        from ..plots import draw_uncertainty
+
+        return draw_uncertainty(self, title=title, fig=fig)
 
 
 def check_samples_size(req: Requirements, n_samples: object) -> None:

@@ -6,6 +6,7 @@ import time
 from collections.abc import Callable
 from contextlib import AbstractContextManager
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -17,6 +18,9 @@ from .parameters import mirror_symmetric, single_variable
 from .point import DesignPoint, design_verdicts, finite_or_none
 from .problem import DesignProblem
 from .search import MULTI_MAXITER, SINGLE_MAXITER, SWEEP_STEP_DEG, optimize_multi, optimize_single, sweep, sweep_size
+
+if TYPE_CHECKING:
+    from matplotlib.figure import FigureBase
 
 __all__ = ["DEFINITIONS", "STUDY_MODES", "DesignStudy", "ObjectiveDescription", "StageFactory", "describe_objective", "design_study", "infeasibility"]
 
@@ -115,6 +119,26 @@ class DesignStudy(Result):
         data["searches"] = {name: dict(info) for name, info in self.searches.items()}
         data["definitions"] = DEFINITIONS | {"objective_value": str(describe_objective(problem))}
         return data
+
+    def plot(self, *, figure: str = "sweep", title: str | None = None, fig: FigureBase | None = None) -> FigureBase:
+        """One of the study's figures (:func:`alloc.plots.draw_design_study`): ``"sweep"`` (fig. 11), ``"sections"`` (figs. 12, 14, 15), ``"cdf"`` (fig. 13).
+
+        Parameters
+        ----------
+        figure : {"sweep", "sections", "cdf"}
+        title : str, optional
+        fig : matplotlib.figure.Figure or SubFigure, optional
+            Where to draw (a new Figure when None).
+
+        Returns
+        -------
+        matplotlib.figure.FigureBase
+            The figure drawn on (``fig``, or a new Figure on matplotlib's
+            object API: the user's pyplot backend is not touched).
+        """
+        from ..plots import draw_design_study
+
+        return draw_design_study(self, figure=figure, title=title, fig=fig)
 
 
 #: What each figure of a design in ``optimize.json`` means.

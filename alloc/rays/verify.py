@@ -19,6 +19,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -31,6 +32,9 @@ from ..geometry.kernels import kernel_backend, load_compiled
 from . import exact, lp
 from .methods import EXACT_TOL, get_method
 from .solve import ALL_METHODS, available_methods, check_method, solve_rays
+
+if TYPE_CHECKING:
+    from matplotlib.figure import FigureBase
 
 __all__ = ["MethodReport", "VerifyReport", "check_size", "default_tolerance", "relative_error", "select_methods", "verify"]
 
@@ -302,6 +306,26 @@ class VerifyReport(Result):
                     }
                 )
         return out
+
+    def plot(self, *, figure: str = "scale", title: str | None = None, fig: FigureBase | None = None) -> FigureBase:
+        """One of the run's three figures (:func:`alloc.plots.draw_verify`): ``"scale"`` λ agreement, ``"time"`` call times, ``"error"`` disagreements.
+
+        Parameters
+        ----------
+        figure : {"scale", "time", "error"}
+        title : str, optional
+        fig : matplotlib.figure.Figure or SubFigure, optional
+            Where to draw (a new Figure when None).
+
+        Returns
+        -------
+        matplotlib.figure.FigureBase
+            The figure drawn on (``fig``, or a new Figure on matplotlib's
+            object API: the user's pyplot backend is not touched).
+        """
+        from ..plots import draw_verify
+
+        return draw_verify(self, figure=figure, title=title, fig=fig)
 
 
 def _time_geometric(
