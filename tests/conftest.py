@@ -34,6 +34,12 @@ def random_set(k: int, m: int, seed: int, *, inside: bool = True) -> AttainableM
     return AttainableMomentSet(B, u_min, u_max, origin=origin)
 
 
+def identity_set(lo, hi, origin=None) -> AttainableMomentSet:
+    """B = I with the limits ``lo``, ``hi`` (length k each): effector j makes channel j alone."""
+    lo = np.asarray(lo, float)
+    return AttainableMomentSet(np.eye(lo.size), lo, np.asarray(hi, float), origin=origin)
+
+
 def _degenerate_matrices() -> dict[str, np.ndarray]:
     rng = np.random.default_rng(42)
     out = {}

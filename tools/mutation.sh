@@ -51,7 +51,7 @@ case $group in
     tests="tests/controllability/test_margins.py tests/controllability/test_disturbance.py tests/controllability/test_directions.py tests/controllability/test_rms.py tests/controllability/test_containment.py tests/controllability/test_worst_direction.py tests/controllability/test_studies.py tests/controllability/test_sections.py" ;;
   allocation)
     mutate="alloc/allocation/direct.py alloc/allocation/pseudo.py alloc/allocation/wls.py alloc/allocation/_core.py alloc/allocation/acai.py"
-    tests="tests/allocation/test_allocation.py tests/allocation/test_allocators.py tests/allocation/test_allocators_reference.py tests/allocation/test_allocation_mutants.py" ;;
+    tests="tests/allocation/test_allocation.py tests/allocation/test_allocators.py tests/allocation/test_allocators_reference.py tests/allocation/test_wls.py tests/allocation/test_pseudo_inverse.py tests/allocation/test_core.py tests/allocation/test_acai.py" ;;
   design)
     mutate="alloc/design/parameters.py alloc/design/point.py alloc/design/cost.py alloc/design/problem.py alloc/design/search.py alloc/design/study.py alloc/design/sections.py alloc/geometry/ray_batch.py"
     tests="tests/design/test_problem.py tests/design/test_options.py tests/design/test_cost.py tests/geometry/test_ray_batch.py tests/design/test_paper_comparison.py tests/design/test_study.py tests/design/test_search.py tests/design/test_point.py" ;;

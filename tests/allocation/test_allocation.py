@@ -1,13 +1,17 @@
-"""direct_allocation: geometric (no LP) against LP, attainable and unattainable demands, hard cases."""
+"""direct_allocation: geometric (no LP) against LP, attainable and unattainable demands, hard cases, the origin's
+commands (derived by hand), demands in blocks."""
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
-from conftest import random_set
+from conftest import identity_set, random_set
 from numpy.testing import assert_allclose, assert_array_equal
 
 import alloc
+import alloc.allocation.direct as direct_module
 from alloc import AttainableMomentSet, boundary_scale, direct_allocation, uniform_directions
 from alloc.errors import InputError, ShapeError, UnknownMethodError
 
@@ -128,3 +132,100 @@ def test_allocation_errors():
         direct_allocation(ams, [1.0, 0])
     with pytest.raises(InputError, match=r"ams must be an AttainableMomentSet"):
         direct_allocation("set", [1.0, 0, 0])
+
+
+# ------------------------------------------------------------- the origin's commands, blocks, edge demands
+def test_direct_lp_origin_inputs_between_the_plus_minus_e1_boundary_points():
+    """B = [[1, 0, 1], [0, 1, 1]], box [-1, 1]^3, origin (0.5, 0).  Along +e_1 the boundary is reached at
+    lambda = 1.5 by the unique vertex (1, -1, 1); along -e_1 at lambda = 2.5 by (-1, 1, -1).  The origin lies
+    between them: u_o = (2.5 (1, -1, 1) + 1.5 (-1, 1, -1)) / 4 = (0.25, -0.25, 0.25)."""
+    B = np.array([[1.0, 0.0, 1.0], [0.0, 1.0, 1.0]])
+    ams = AttainableMomentSet(B, -np.ones(3), np.ones(3), origin=[0.5, 0.0])
+    res = direct_allocation(ams, [[0.0, 0.0], [3.0, 0.0]], solver="lp:highs")
+    assert_allclose(res.u[0], [0.25, -0.25, 0.25], rtol=0, atol=1e-9)
+    assert_allclose(res.u[1], [1.0, -1.0, 1.0], rtol=0, atol=1e-9)
+    assert res.scale[1] == pytest.approx(0.5, rel=1e-9)
+
+
+def test_direct_lp_origin_inputs_when_the_scales_sum_to_one():
+    """Box [-0.5, 0.5]^2, B = I: +-e_1 reach the boundary at lambda = 0.5 each (sum 1); u_o = 0."""
+    ams = identity_set([-0.5, -0.5], [0.5, 0.5])
+    res = direct_allocation(ams, [[0.0, 0.0]], solver="lp:highs")
+    assert_allclose(res.u, [[0.0, 0.0]], rtol=0, atol=1e-12)
+
+
+def test_direct_lp_flat_set_with_e1_outside_the_span():
+    """Channel 0 is never produced (row of zeros): +-e_1 both have lambda = 0 and the origin's commands are the
+    LP's own; they still produce the origin (0, 0.5)."""
+    ams = AttainableMomentSet(np.array([[0.0, 0.0, 0.0], [1.0, 2.0, 1.0]]), -np.ones(3), np.ones(3), origin=[0.0, 0.5])
+    res = direct_allocation(ams, [[0.0, 0.0]], solver="lp:highs")
+    assert np.all(np.isfinite(res.u))
+    assert_allclose(res.u @ ams.B.T, [[0.0, 0.5]], rtol=0, atol=1e-12)
+
+
+class _FailingSolver:
+    """An LP solver whose -e_1 solve fails (to reach the origin-allocation error)."""
+
+    def __init__(self, real):
+        self.real = real
+
+    def solve(self, d):
+        sol = self.real.solve(d)
+        if d[0] < 0 and np.count_nonzero(d) == 1:
+            return type(sol)(**{**sol.__dict__, "status": "infeasible"}) if hasattr(sol, "__dict__") else sol._replace(status="infeasible")
+        return sol
+
+
+def test_direct_lp_origin_failure_is_reported(monkeypatch):
+    real = direct_module.lp.make_lp_solver
+    monkeypatch.setattr(direct_module.lp, "make_lp_solver", lambda method, ams, warm_start=True: _FailingSolver(real(method, ams, warm_start=warm_start)))
+    with pytest.raises(InputError, match=r"^method 'lp:highs' could not allocate the origin \(optimal, infeasible\)$"):
+        direct_allocation(identity_set([-1.0] * 2, [1.0] * 2), [[0.5, 0.0]], solver="lp:highs")
+
+
+def test_direct_geometric_origin_inputs_of_rank_one_and_rank_zero_sets():
+    """Rank 1: B = [[1, 2, 0.5], [2, 4, 1]], origin (0.5, 1): zero demand produces the origin.
+    Rank 0 (B = 0): zero demand gives the middle of the box, any other demand scale 0."""
+    ams = AttainableMomentSet(np.array([[1.0, 2.0, 0.5], [2.0, 4.0, 1.0]]), -np.ones(3), np.ones(3), origin=[0.5, 1.0])
+    res = direct_allocation(ams, [[0.0, 0.0]])
+    assert_allclose(res.u @ ams.B.T, [[0.5, 1.0]], rtol=0, atol=1e-14)
+    zero = AttainableMomentSet(np.zeros((2, 3)), -np.ones(3), np.array([1.0, 3.0, 1.0]))
+    res = direct_allocation(zero, [[0.0, 0.0], [1.0, 0.0]])
+    assert_array_equal(res.u, [[0.0, 1.0, 0.0]] * 2)
+    assert_array_equal(res.scale, [np.inf, 0.0])
+
+
+@pytest.mark.parametrize("method", ["hrep", "lp:highs"])
+def test_direct_zero_and_tiny_demands_without_warnings(method):
+    """Cube: a zero demand gives scale inf and u = 0; 1e-320 (subnormal) has lambda = 1/1e-320, beyond float64:
+    inf, and u = 0 + (u_b - 0)/inf = 0.  No RuntimeWarning on the way; residual per demand, shape (n,)."""
+    ams = identity_set([-1.0] * 3, [1.0] * 3)
+    with warnings.catch_warnings(action="error"):
+        res = direct_allocation(ams, [[0.0, 0.0, 0.0], [1e-320, 0.0, 0.0], [2.0, 0.0, 0.0]], solver=method)
+    assert_array_equal(res.scale[:2], [np.inf, np.inf])
+    assert res.scale[2] == pytest.approx(0.5, rel=1e-12)
+    assert_allclose(res.u, [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [1.0, 0.0, 0.0]], rtol=0, atol=1e-12)
+    assert res.residual.shape == (3,)
+    assert list(res.outcome) == ["optimal", "optimal", "scaled"]
+
+
+def test_direct_allocation_in_blocks_equals_one_block(monkeypatch):
+    """Demands split into blocks of ALLOCATION_CHUNK give the same result as one call; exactly one block's worth
+    is not split."""
+    ams = identity_set([-1.0, -2.0, -1.0], [3.0, 2.0, 1.0])
+    d = np.array([[8.0, 1.0, 0.0], [0.5, 0.5, 0.5], [0.0, 0.0, 0.0], [-4.0, 4.0, 1.0], [0.1, -0.2, 0.3], [1.0, 1.0, 1.0], [-1.0, 0.0, 0.0]])
+    whole = direct_allocation(ams, d)
+    whole_lp = direct_allocation(ams, d, solver="lp:highs")
+    monkeypatch.setattr(direct_module, "ALLOCATION_CHUNK", 3)
+    for rows in (slice(None), slice(0, 3)):
+        parts = direct_allocation(ams, d[rows])
+        parts_lp = direct_allocation(ams, d[rows], solver="lp:highs")
+        for field in ("u", "scale", "achieved", "status", "residual"):
+            assert_array_equal(getattr(parts, field), getattr(whole, field)[rows], err_msg=field)
+            assert_array_equal(getattr(parts_lp, field), getattr(whole_lp, field)[rows], err_msg=field)
+    assert_allclose(whole.u[0], [3.0, 3.0 / 8.0, 0.0], rtol=1e-15)  # lambda = 3/8 along (8, 1, 0)
+
+
+def test_direct_allocation_names_the_wrong_set_type():
+    with pytest.raises(InputError, match=r"^ams must be an AttainableMomentSet; got str$"):
+        direct_allocation("set", [1.0, 0.0])

@@ -1,11 +1,10 @@
-"""The classic allocators: known answers, QP cross-checks, properties, coverage, ACAI, rate limits.
+"""The classic allocators: known answers, QP cross-checks, properties, coverage, rate limits.
 
 Tolerances are stated per test; ``size`` is ``ams.size`` (sum of generator lengths).
 """
 
 from __future__ import annotations
 
-import itertools
 import json
 
 import numpy as np
@@ -13,7 +12,8 @@ import pytest
 from conftest import random_set
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from numpy.testing import assert_allclose
+from numpy.testing import assert_allclose, assert_array_equal
+from qp_reference import clarabel_wls
 
 from alloc import AttainableMomentSet, boundary_scale, uniform_directions
 from alloc.allocation import ALLOCATOR_METHODS as METHODS
@@ -24,7 +24,6 @@ from alloc.allocation import (
     RpiOptions,
     WlsOptions,
     WpinvOptions,
-    acai,
     allocate,
     coverage,
     frame_bounds,
@@ -33,7 +32,7 @@ from alloc.allocation import (
     simulate,
 )
 from alloc.allocation.allocate import Prepared
-from alloc.errors import FlatSetError, InputError, ShapeError, UnknownMethodError
+from alloc.errors import BoundsError, FlatSetError, InputError, ShapeError, UnknownMethodError
 
 ALL_METHODS = ("pinv", "wpinv", "rpi", "cgi", "rpi-best", "cgi-best", "daisy", "wls", "ip", "fxp", "sls", "mls", "dynamic", "px4", "direct")
 #: The methods that meet the zero demand exactly: all but fxp, whose 100 fixed-point iterations (QCAT's imax) from
@@ -198,33 +197,6 @@ def test_rpi_equals_cgi(params, weighted):
 
 
 # --------------------------------------------------------------------------- WLS against Clarabel
-def clarabel_wls(A: np.ndarray, b: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """The same QP, min ||A u - b||^2 on the box, by Clarabel (residual form r = A u - b, u scaled to [-1, 1])."""
-    clarabel = pytest.importorskip("clarabel")
-    from scipy import sparse
-
-    p, m = A.shape
-    mid, half = (lo + hi) / 2, (hi - lo) / 2
-    P = sparse.triu(sparse.block_diag([sparse.csc_matrix((m, m)), 2 * sparse.eye(p)]), format="csc")
-    A_eq = np.hstack([A * half, -np.eye(p)])
-    A_box = np.vstack([np.hstack([np.eye(m), np.zeros((m, p))]), np.hstack([-np.eye(m), np.zeros((m, p))])])
-    settings_ = clarabel.DefaultSettings()
-    settings_.verbose = False
-    settings_.tol_gap_abs = settings_.tol_gap_rel = settings_.tol_feas = 1e-12
-    settings_.tol_ktratio = 1e-10
-    solver = clarabel.DefaultSolver(
-        P,
-        np.zeros(m + p),
-        sparse.csc_matrix(np.vstack([A_eq, A_box])),
-        np.concatenate([b - A @ mid, np.ones(2 * m)]),
-        [clarabel.ZeroConeT(p), clarabel.NonnegativeConeT(2 * m)],
-        settings_,
-    )
-    sol = solver.solve()
-    assert str(sol.status) == "Solved", sol.status
-    return mid + half * np.array(sol.x[:m])
-
-
 def kkt_violation(A: np.ndarray, b: np.ndarray, u: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:
     """Largest violation of the box-QP optimality conditions, relative to |A'b| + |A'A| |u|."""
     g = 2 * A.T @ (A @ u - b)
@@ -362,72 +334,6 @@ def test_coverage_ordering_and_errors():
         coverage(flat, "pinv")
 
 
-# --------------------------------------------------------------------------- ACAI
-def du_published(Bf: np.ndarray, fmin: np.ndarray, fmax: np.ndarray, G: np.ndarray) -> float:
-    """Du, Quan, Yang & Cai's acai.m (2014), step by step: every (k-1)-subset of columns, its null vector xi,
-    d_j = |xi' B_2j| (fmax - fmin)/2 - |xi' (B_f fc - G)|; min if all >= 0, else -min |d_j|."""
-    from scipy.linalg import null_space
-
-    k, m = Bf.shape
-    fc = (fmin + fmax) / 2
-    out = []
-    for S in itertools.combinations(range(m), k - 1):
-        xi = null_space(Bf[:, list(S)].T)[:, 0]
-        rest = [j for j in range(m) if j not in S]
-        out.append(np.abs(xi @ Bf[:, rest]) @ ((fmax - fmin) / 2)[rest] - abs(xi @ (Bf @ fc - G)))
-    out = np.array(out)
-    return float(out.min()) if out.min() >= 0 else -float(np.abs(out).min())
-
-
-def test_acai_cube_known_answers():
-    """Cube [-1,1]^3: 1 at the centre, 0.5 at (0.5,0,0), -1 at (2,0,0); (2,2,0): alloc -sqrt(2), du -1."""
-    ams = cube()
-    assert_allclose(acai(ams), 1.0, rtol=1e-15)
-    assert_allclose(acai(ams, point=[0.5, 0, 0]), 0.5, rtol=1e-15)
-    assert_allclose(acai(ams, point=[2, 0, 0]), -1.0, rtol=1e-12)
-    assert_allclose(acai(ams, point=[2, 0, 0], convention="du"), -1.0, rtol=1e-15)
-    assert_allclose(acai(ams, point=[2, 2, 0]), -np.sqrt(2), rtol=1e-12)
-    assert_allclose(acai(ams, point=[2, 2, 0], convention="du"), -1.0, rtol=1e-15)
-    with pytest.raises(InputError, match="convention must be one of alloc, du"):
-        acai(ams, convention="quan")
-
-
-@pytest.mark.parametrize("seed", range(4))
-def test_acai_against_qhull_lp_and_du(seed):
-    """Inside: min facet slack = distance to the qhull facets (independent H-rep), to 1e-10 size.
-    Outside: -distance = -(least ||B u - p||) by Clarabel, to 1e-8 size.  'du' = Du et al.'s published algorithm."""
-    from scipy.spatial import ConvexHull
-
-    ams = random_set(3, 6, seed)
-    corners = np.array(list(itertools.product(*zip(ams.u_min, ams.u_max)))) @ ams.B.T
-    hull = ConvexHull(corners)
-    rng = np.random.default_rng(seed)
-    inside = ams.origin + 0.2 * rng.standard_normal((5, 3)) * ams.size / 6
-    inside = inside[ams.contains(inside)]
-    for p in inside:
-        qh = float(np.min(-(hull.equations[:, :3] @ p + hull.equations[:, 3])))
-        assert_allclose(acai(ams, point=p), qh, rtol=0, atol=1e-10 * ams.size)
-        assert_allclose(acai(ams, point=p, convention="du"), qh, rtol=0, atol=1e-10 * ams.size)
-    far = ams.centre + uniform_directions(5, 3, seed=seed) * ams.size
-    for p in far:
-        A = np.vstack([ams.B, np.zeros((0, ams.m))])
-        u = clarabel_wls(A, p, ams.u_min, ams.u_max)
-        dist = float(np.linalg.norm(ams.B @ u - p))
-        assert_allclose(acai(ams, point=p), -dist, rtol=0, atol=1e-8 * ams.size)
-        assert_allclose(
-            acai(ams, point=p, convention="du"), du_published(ams.B, ams.u_min, ams.u_max, p), rtol=1e-12, atol=1e-14
-        )
-        assert acai(ams, point=p) <= acai(ams, point=p, convention="du") + 1e-12
-
-
-def test_acai_flat_set():
-    flat = AttainableMomentSet(np.array([[1.0, 2.0], [2.0, 4.0]]), -np.ones(2), np.ones(2))
-    assert acai(flat) == 0.0
-    assert_allclose(acai(flat, point=[0.0, 1.0]), -np.sqrt(0.2) * 1.0 * 1.0, rtol=1e-9)
-    with pytest.raises(FlatSetError, match="convention 'du'"):
-        acai(flat, convention="du")
-
-
 # --------------------------------------------------------------------------- rate limits
 def test_frame_bounds_known_answer():
     lo, hi = frame_bounds(np.array([-1.0, 0.0]), np.array([1.0, 1.0]), np.array([0.9, 0.05]), [2.0, 1.0], 0.1)
@@ -438,6 +344,17 @@ def test_frame_bounds_known_answer():
     assert_allclose(hi, [0.2, 0.5], atol=1e-15)
     with pytest.raises(InputError, match="rate_limits must be non-negative; effector 0"):
         frame_bounds(np.zeros(2), np.ones(2), np.zeros(2), [-1.0, 1.0], 0.1)
+
+
+def test_frame_bounds_admit_equal_bounds_and_name_crossed_ones():
+    """Limits [-1, 1], rate 0.5/s, dt = 0.5 s (a step of 0.25).  u_prev = 1.25 (beyond u_max) gives
+    lo = max(-1, 1.0) = 1 = hi = min(1, 1.5): admissible.  u_prev = 2 gives lo = 1.75 > hi = 1: refused, naming
+    the first such effector."""
+    lo, hi = frame_bounds(-np.ones(3), np.ones(3), [0.0, 1.25, 0.0], [0.5] * 3, 0.5)
+    assert_array_equal(lo, [-0.25, 1.0, -0.25])
+    assert_array_equal(hi, [0.25, 1.0, 0.25])
+    with pytest.raises(BoundsError, match=r"^lower bound exceeds upper bound for effector 1: 1.75 > 1$"):
+        frame_bounds(-np.ones(3), np.ones(3), [0.0, 2.0, 3.0], [0.5] * 3, 0.5)
 
 
 def test_rate_limited_ams():

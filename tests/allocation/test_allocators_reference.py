@@ -18,8 +18,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from acai_reference import du_published
 from numpy.testing import assert_allclose
-from test_allocators import du_published
 
 from alloc import AttainableMomentSet
 from alloc.allocation import acai, coverage
