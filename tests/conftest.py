@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -22,6 +23,14 @@ def _private_aero_cache(tmp_path_factory):
         os.environ.pop("ALLOC_CACHE_DIR", None)
     else:
         os.environ["ALLOC_CACHE_DIR"] = previous
+
+
+def assert_message(info: pytest.ExceptionInfo, *parts: str) -> None:
+    """The raised error's message holds each of ``parts`` as whole words: what a user reads in it (the argument's
+    name, what was found, what was expected), in any order and whatever the wording around them."""
+    text = str(info.value)
+    missing = [part for part in parts if not re.search(rf"(?<!\w){re.escape(part)}(?!\w)", text)]
+    assert not missing, f"{missing} not in the message {text!r}"
 
 
 def random_set(k: int, m: int, seed: int, *, inside: bool = True) -> AttainableMomentSet:

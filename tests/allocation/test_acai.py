@@ -12,7 +12,7 @@ import itertools
 import numpy as np
 import pytest
 from acai_reference import du_published
-from conftest import identity_set, random_set
+from conftest import assert_message, identity_set, random_set
 from numpy.testing import assert_allclose
 from qp_reference import clarabel_wls
 
@@ -72,10 +72,12 @@ def test_acai_flat_set():
 
 
 def test_acai_messages():
-    with pytest.raises(InputError, match=r"^ams must be an AttainableMomentSet; got list$"):
+    with pytest.raises(InputError) as info:
         acai([1.0])
-    with pytest.raises(ShapeError, match=r"^point has length 2; expected 3$"):
+    assert_message(info, "ams", "AttainableMomentSet", "list")
+    with pytest.raises(ShapeError) as info:
         acai(identity_set([-1.0] * 3, [1.0] * 3), point=[0.0, 0.0])
+    assert_message(info, "point", "length 2", "3")
 
 
 def test_acai_just_outside_a_vertex_counts_within_the_tolerance():

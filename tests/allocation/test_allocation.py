@@ -7,7 +7,7 @@ import warnings
 
 import numpy as np
 import pytest
-from conftest import identity_set, random_set
+from conftest import assert_message, identity_set, random_set
 from numpy.testing import assert_allclose, assert_array_equal
 
 import alloc
@@ -179,8 +179,9 @@ class _FailingSolver:
 def test_direct_lp_origin_failure_is_reported(monkeypatch):
     real = direct_module.lp.make_lp_solver
     monkeypatch.setattr(direct_module.lp, "make_lp_solver", lambda method, ams, warm_start=True: _FailingSolver(real(method, ams, warm_start=warm_start)))
-    with pytest.raises(InputError, match=r"^method 'lp:highs' could not allocate the origin \(optimal, infeasible\)$"):
+    with pytest.raises(InputError) as info:
         direct_allocation(identity_set([-1.0] * 2, [1.0] * 2), [[0.5, 0.0]], solver="lp:highs")
+    assert_message(info, "'lp:highs'", "origin", "optimal, infeasible")
 
 
 def test_direct_geometric_origin_inputs_of_rank_one_and_rank_zero_sets():
@@ -227,5 +228,6 @@ def test_direct_allocation_in_blocks_equals_one_block(monkeypatch):
 
 
 def test_direct_allocation_names_the_wrong_set_type():
-    with pytest.raises(InputError, match=r"^ams must be an AttainableMomentSet; got str$"):
+    with pytest.raises(InputError) as info:
         direct_allocation("set", [1.0, 0.0])
+    assert_message(info, "ams", "AttainableMomentSet", "str")

@@ -9,7 +9,7 @@ import json
 
 import numpy as np
 import pytest
-from conftest import random_set
+from conftest import assert_message, random_set
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose, assert_array_equal
@@ -353,8 +353,9 @@ def test_frame_bounds_admit_equal_bounds_and_name_crossed_ones():
     lo, hi = frame_bounds(-np.ones(3), np.ones(3), [0.0, 1.25, 0.0], [0.5] * 3, 0.5)
     assert_array_equal(lo, [-0.25, 1.0, -0.25])
     assert_array_equal(hi, [0.25, 1.0, 0.25])
-    with pytest.raises(BoundsError, match=r"^lower bound exceeds upper bound for effector 1: 1.75 > 1$"):
+    with pytest.raises(BoundsError) as info:
         frame_bounds(-np.ones(3), np.ones(3), [0.0, 2.0, 3.0], [0.5] * 3, 0.5)
+    assert_message(info, "lower bound", "upper bound", "effector 1", "1.75 > 1")
 
 
 def test_rate_limited_ams():

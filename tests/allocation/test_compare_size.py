@@ -6,6 +6,7 @@ import tracemalloc
 
 import numpy as np
 import pytest
+from conftest import assert_message
 
 from alloc import AttainableMomentSet
 from alloc.allocation import compare_allocators
@@ -43,9 +44,9 @@ def test_the_estimate_bounds_the_measured_peak_and_its_growing_part_is_within_ei
 
 def test_an_oversized_comparison_is_refused_in_one_line_before_any_work(monkeypatch, capsys, tmp_path):
     monkeypatch.setattr(memory, "available_memory", lambda: 8 * 1024**3)
-    with pytest.raises(InputError, match=r"^10,000 demands and 20,000,000 coverage directions need about .* GB of memory "
-                                         r"\(.* bytes per demand, .* per direction\), more than half of the 8\.59 GB available here"):
+    with pytest.raises(InputError) as info:
         compare_allocators(load_set("admire"), n_directions=20_000_000)
+    assert_message(info, "10,000 demands", "20,000,000 coverage directions", "bytes per demand", "per direction", "8.59 GB available")
     out = tmp_path / "c"
     assert main(["compare", "--set", "admire", "--demands", "100000000", "--out", str(out)]) == 2
     err = capsys.readouterr().err

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import assert_message
 from numpy.testing import assert_allclose, assert_array_equal
 
 from alloc.allocation._core import group_rows, reference_command
@@ -28,8 +29,9 @@ def test_reference_u_from_the_default_preference_in_the_limits():
     assert_allclose(u, [-0.7, -0.3], rtol=0, atol=1e-15)
     u = reference_command(B, np.array([0.5, 0.1]), np.ones(2), np.array([1.0]), w, [1.0, 0.2])
     assert_allclose(u, [0.9, 0.1], rtol=0, atol=1e-15)
-    with pytest.raises(ShapeError, match=r"^u_pref has length 1; expected 2$"):
+    with pytest.raises(ShapeError) as info:
         reference_command(B, np.zeros(2), np.ones(2), np.array([1.0]), w, [1.0])
+    assert_message(info, "u_pref", "length 1", "2")
 
 
 def test_reference_u_on_a_limit_is_the_projection_itself():

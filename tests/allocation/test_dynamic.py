@@ -11,11 +11,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import assert_message
 from numpy.testing import assert_allclose
 from qp_reference import best_moment, box_qp
 
 from alloc import AttainableMomentSet
 from alloc.allocation import allocate, simulate
+from alloc.errors import InputError
 from alloc.runtime.files import load_set
 
 pytest.importorskip("clarabel")
@@ -93,5 +95,6 @@ def test_without_W2_it_is_static_sequential_least_squares():
 
 def test_weights_must_make_the_cost_definite():
     ams, _ = random_set(4)
-    with pytest.raises(Exception, match=r"^W1'W1 \+ W2'W2 must be positive definite"):
+    with pytest.raises(InputError) as info:
         allocate(ams, np.zeros(3), method="dynamic", options={"W1": np.zeros(7), "W2": np.r_[np.ones(6), 0.0]})
+    assert_message(info, "W1'W1 + W2'W2", "positive definite", "every effector weighted by W1 or W2")

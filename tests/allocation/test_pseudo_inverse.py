@@ -11,7 +11,7 @@ import warnings
 
 import numpy as np
 import pytest
-from conftest import identity_set
+from conftest import assert_message, identity_set
 from numpy.testing import assert_allclose, assert_array_equal
 
 from alloc import AttainableMomentSet
@@ -61,10 +61,12 @@ def test_pinv_scale_with_frame_bounds_excluding_the_reference():
 
 def test_weights_messages():
     ams = identity_set([-1.0] * 3, [1.0] * 3)
-    with pytest.raises(ShapeError, match=r"^weights has length 2; expected 3$"):
+    with pytest.raises(ShapeError) as info:
         allocate(ams, [0.1, 0.0, 0.0], method="wpinv", options={"weights": [1.0, 2.0]})
-    with pytest.raises(InputError, match=r"^weights must be positive; effector 1 has weight -2$"):
+    assert_message(info, "weights", "length 2", "3")
+    with pytest.raises(InputError) as info:
         allocate(ams, [0.1, 0.0, 0.0], method="rpi", options={"weights": [1.0, -2.0, 1.0]})
+    assert_message(info, "weights", "positive", "effector 1", "-2")
 
 
 # B = [1 2 4] (k = 1 would be refused; a second, unused channel row of zeros plus an independent effector
@@ -117,21 +119,22 @@ def test_daisy_starts_from_the_reference_clipped_into_the_frame():
 
 
 @pytest.mark.parametrize(
-    "groups,pattern",
+    "groups,parts",
     [
-        (None, r"^method 'daisy' needs options.groups: effector index groups in priority order$"),
-        (5, r"^groups must be a sequence of index sequences; got int$"),
-        ("01", r"^groups must be a sequence of index sequences; got str$"),
-        ([5], r"^groups\[0\] must be a sequence of effector indices; got int$"),
-        ([[0], []], r"^groups\[1\] is empty; every group needs at least one effector$"),
-        ([[0.0, 1.0]], r"^groups\[0\] must hold integers; got float64$"),
-        ([[0], [4]], r"^groups\[1\] has effector index 4; expected 0 <= index < 4$"),
-        ([[-1, 2]], r"^groups\[0\] has effector index -1; expected 0 <= index < 4$"),
-        ([[0, 1], [1]], r"^groups must be disjoint; effector 1 appears twice \(again in group 1\)$"),
-        ([], r"^groups is empty; expected at least one effector group$"),
+        (None, ("'daisy'", "options.groups", "priority order")),
+        (5, ("groups", "sequence of index sequences", "int")),
+        ("01", ("groups", "sequence of index sequences", "str")),
+        ([5], ("groups[0]", "sequence of effector indices", "int")),
+        ([[0], []], ("groups[1]", "empty", "at least one effector")),
+        ([[0.0, 1.0]], ("groups[0]", "integers", "float64")),
+        ([[0], [4]], ("groups[1]", "index 4", "0 <= index < 4")),
+        ([[-1, 2]], ("groups[0]", "index -1", "0 <= index < 4")),
+        ([[0, 1], [1]], ("groups", "disjoint", "effector 1", "group 1")),
+        ([], ("groups", "empty", "at least one effector group")),
     ],
 )
-def test_daisy_group_messages(groups, pattern):
+def test_daisy_group_messages(groups, parts):
     ams = AttainableMomentSet(np.array([[1.0, 0, 1, 0], [0, 1.0, 0, 1]]), -np.ones(4), np.ones(4))
-    with pytest.raises(InputError, match=pattern):
+    with pytest.raises(InputError) as info:
         allocate(ams, [0.1, 0.0], method="daisy", options={"groups": groups})
+    assert_message(info, *parts)

@@ -9,10 +9,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import assert_message
 from numpy.testing import assert_allclose
 
 from alloc import AttainableMomentSet
 from alloc.allocation import allocate
+from alloc.errors import InputError
 from alloc.runtime.files import load_set
 
 FLT_EPS = float(np.finfo(np.float32).eps)
@@ -147,14 +149,18 @@ def test_yaw_is_given_up_first_and_thrust_only_reduced(name):
 
 def test_options_are_checked():
     ams = load_set("rotor8")
-    with pytest.raises(Exception, match=r"^thrust and yaw must be different channels; both are channel 0$"):
+    with pytest.raises(InputError) as info:
         allocate(ams, np.zeros(3), method="px4", options={"thrust": 0, "yaw": 0})
-    with pytest.raises(Exception, match=r"^airmode must be one of disabled, rp, rpy; got 'on'$"):
+    assert_message(info, "thrust", "yaw", "different channels", "channel 0")
+    with pytest.raises(InputError) as info:
         allocate(ams, np.zeros(3), method="px4", options={"airmode": "on"})
-    with pytest.raises(Exception, match=r"^yaw must be a channel index in \[-3, 3\) or None; got 3$"):
+    assert_message(info, "airmode", "disabled, rp, rpy", "'on'")
+    with pytest.raises(InputError) as info:
         allocate(ams, np.zeros(3), method="px4", options={"yaw": 3})
-    with pytest.raises(Exception, match=r"^yaw_margin must be non-negative"):
+    assert_message(info, "yaw", "channel index", "[-3, 3)", "None", "3")
+    with pytest.raises(InputError) as info:
         allocate(ams, np.zeros(3), method="px4", options={"yaw_margin": -0.1})
+    assert_message(info, "yaw_margin", "non-negative", "-0.1")
 
 
 def test_a_rate_limited_frame_is_the_static_answer_clipped_to_the_frame():

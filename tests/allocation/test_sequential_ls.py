@@ -17,11 +17,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import assert_message
 from numpy.testing import assert_allclose
 from qp_reference import best_moment, box_qp
 
 from alloc import AttainableMomentSet
 from alloc.allocation import allocate
+from alloc.errors import InputError
 from alloc.runtime.data import builtin_sets
 from alloc.runtime.files import load_set
 
@@ -90,8 +92,9 @@ def test_sls_takes_a_full_Wu_and_mls_refuses_it():
     Wu = np.eye(6) + 0.2 * rng.standard_normal((6, 6))
     ud = allocate(ams, np.zeros(3), method="sls").u[0]
     check_against_reference(ams, d, "sls", {"Wu": Wu}, Wu, np.eye(3), ud, "full Wu")
-    with pytest.raises(Exception, match=r"^Wu of method 'mls' must be diagonal"):
+    with pytest.raises(InputError) as info:
         allocate(ams, d, method="mls", options={"Wu": Wu})
+    assert_message(info, "Wu", "'mls'", "diagonal")
 
 
 @pytest.mark.parametrize("method", ["sls", "mls"])

@@ -13,7 +13,7 @@ import warnings
 
 import numpy as np
 import pytest
-from conftest import identity_set
+from conftest import assert_message, identity_set
 from numpy.testing import assert_allclose, assert_array_equal
 
 from alloc.allocation import WlsOptions, allocate
@@ -169,32 +169,34 @@ def test_wls_no_warnings_when_steps_divide_by_zero():
 
 # ------------------------------------------------------------------------------- option checks
 @pytest.mark.parametrize(
-    "options,error,pattern",
+    "options,error,parts",
     [
-        ({"gamma": float("nan")}, InputError, r"^gamma must be finite"),
-        ({"gamma": -1.0}, InputError, r"^gamma must be positive; got -1$"),
-        ({"max_iter": 0}, InputError, r"^max_iter must be a positive integer; got 0$"),
-        ({"max_iter": 2.5}, InputError, r"^max_iter must be a positive integer; got 2.5$"),
-        ({"max_iter": True}, InputError, r"^max_iter must be a positive integer; got True$"),
-        ({"Wu": np.diag([1.0, 1.0, 0.0])}, InputError, r"^Wu must be non-singular \(every effector weighted\); got a rank-deficient matrix$"),
-        ({"Wu": [1.0, 2.0]}, ShapeError, r"^Wu has length 2; expected 3$"),
-        ({"Wu": np.ones((1, 3, 3))}, ShapeError, r"^Wu must be 2-D"),
-        ({"Wv": np.eye(2)}, ShapeError, r"^Wv has shape \(2, 2\); expected \(3, 3\) or a vector of length 3$"),
-        ({"Wv": [1.0, 2.0]}, ShapeError, r"^Wv has length 2; expected 3$"),
-        ({"ud": [1.0, 2.0]}, ShapeError, r"^ud has length 2; expected 3$"),
-        ({"u0": [1.0, 2.0]}, ShapeError, r"^u0 has length 2; expected 3$"),
-        ({"u0": np.zeros((2, 3))}, ShapeError, r"^u0 has shape \(2, 3\); expected \(3,\) or \(1, 3\)$"),
-        ({"u0": [[np.inf, 0.0, 0.0]]}, InputError, r"^u0 must be finite$"),
-        ({"W0": [1, 0]}, ShapeError, r"^W0 has length 2; expected 3$"),
-        ({"W0": [2, 0, 0]}, InputError, r"^W0 entries must be -1 \(at u_min\), 0 \(free\) or \+1 \(at u_max\)$"),
+        ({"gamma": float("nan")}, InputError, ("gamma", "finite", "nan")),
+        ({"gamma": -1.0}, InputError, ("gamma", "positive", "-1")),
+        ({"max_iter": 0}, InputError, ("max_iter", "positive integer", "0")),
+        ({"max_iter": 2.5}, InputError, ("max_iter", "positive integer", "2.5")),
+        ({"max_iter": True}, InputError, ("max_iter", "positive integer", "True")),
+        ({"Wu": np.diag([1.0, 1.0, 0.0])}, InputError, ("Wu", "non-singular", "every effector weighted", "rank-deficient")),
+        ({"Wu": [1.0, 2.0]}, ShapeError, ("Wu", "length 2", "3")),
+        ({"Wu": np.ones((1, 3, 3))}, ShapeError, ("Wu", "2-D", "(1, 3, 3)")),
+        ({"Wv": np.eye(2)}, ShapeError, ("Wv", "(2, 2)", "(3, 3)", "length 3")),
+        ({"Wv": [1.0, 2.0]}, ShapeError, ("Wv", "length 2", "3")),
+        ({"ud": [1.0, 2.0]}, ShapeError, ("ud", "length 2", "3")),
+        ({"u0": [1.0, 2.0]}, ShapeError, ("u0", "length 2", "3")),
+        ({"u0": np.zeros((2, 3))}, ShapeError, ("u0", "(2, 3)", "(3,)", "(1, 3)")),
+        ({"u0": [[np.inf, 0.0, 0.0]]}, InputError, ("u0", "finite")),
+        ({"W0": [1, 0]}, ShapeError, ("W0", "length 2", "3")),
+        ({"W0": [2, 0, 0]}, InputError, ("W0", "-1 (at u_min)", "0 (free)", "+1 (at u_max)")),
     ],
 )
-def test_wls_option_messages(options, error, pattern):
-    with pytest.raises(error, match=pattern):
+def test_wls_option_messages(options, error, parts):
+    with pytest.raises(error) as info:
         allocate(identity_set([-1.0] * 3, [1.0] * 3), [0.1, 0.0, 0.0], method="wls", options=options)
+    assert_message(info, *parts)
 
 
 @pytest.mark.parametrize("name", ["u0", "W0"])
 def test_wls_start_option_text_names_the_option(name):
-    with pytest.raises(InputError, match=rf"^{name} "):
+    with pytest.raises(InputError) as info:
         allocate(identity_set([-1.0] * 3, [1.0] * 3), [0.1, 0.0, 0.0], method="wls", options={name: ["a", "b", "c"]})
+    assert_message(info, name, "'a'")
