@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import box_ams, box_corners, random_ams, random_cloud
+from conftest import assert_message, box_ams, box_corners, random_ams, random_cloud
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
@@ -86,8 +86,9 @@ def test_support_of_a_box_with_a_zero_half_width():
     one is not."""
     h, corner = support_of_box(np.array([[1.0, -1.0]]), [0.0, 2.0])
     assert h[0] == 2.0 and np.array_equal(corner[0], [0.0, -2.0])
-    with pytest.raises(InputError, match=r"^half_widths must be non-negative; half_widths\[1\] is -1.0"):
+    with pytest.raises(InputError) as info:
         support_of_box(np.array([[1.0, -1.0]]), [0.0, -1.0])
+    assert_message(info, "half_widths", "non-negative", "half_widths[1]", "-1.0")
 
 
 def test_support_input_errors_name_the_argument():
@@ -104,23 +105,28 @@ def test_support_input_errors_name_the_argument():
 
 
 def test_support_of_points_names_its_arguments():
-    with pytest.raises(ShapeError, match=r"^normals "):
+    with pytest.raises(ShapeError) as info:
         support_of_points(np.ones(3), np.ones((2, 3)))
-    with pytest.raises(ShapeError, match=r"^points must have shape \(n, 3\)"):
+    assert_message(info, "normals", "2-D", "(3,)")
+    with pytest.raises(ShapeError) as info:
         support_of_points(np.eye(3), np.ones((2, 2)))
+    assert_message(info, "points", "(n, 3)", "(2, 2)")
 
 
 def test_block_size_must_be_a_positive_integer():
     for bad in (True, 2.5, 0):
-        with pytest.raises(InputError, match=r"^chunk_elements must be a positive integer; got"):
+        with pytest.raises(InputError) as info:
             support_of_points(np.eye(3), np.ones((2, 3)), chunk_elements=bad)
+        assert_message(info, "chunk_elements", "positive integer", str(bad))
 
 
 def test_box_and_scale_checks_name_the_normals():
-    with pytest.raises(ShapeError, match=r"^normals "):
+    with pytest.raises(ShapeError) as info:
         support_of_box(np.ones(3), [1.0, 1.0, 1.0])
-    with pytest.raises(ShapeError, match=r"^normals "):
+    assert_message(info, "normals", "2-D", "(3,)")
+    with pytest.raises(ShapeError) as info:
         containment_scale(np.ones(3), [1.0], [1.0])
+    assert_message(info, "normals", "2-D", "(3,)")
 
 
 # -------------------------------------------------------------------------------- containment scale
@@ -138,13 +144,16 @@ def test_containment_scale_with_more_facets_than_dimensions():
     n = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]])
     s, j = containment_scale(n, [2.0, 3.0, 1.0, 1.0], [1.0, 0.5, 0.0, -1.0])
     assert s == 2.0 and j == 0
-    with pytest.raises(ShapeError, match=r"^offsets "):
+    with pytest.raises(ShapeError) as info:
         containment_scale(n, [2.0, 3.0], [1.0, 0.5, 0.0, -1.0])
-    with pytest.raises(ShapeError, match=r"^support "):
+    assert_message(info, "offsets", "length 2", "4")
+    with pytest.raises(ShapeError) as info:
         containment_scale(n, [2.0, 3.0, 1.0, 1.0], [1.0, 0.5])
+    assert_message(info, "support", "length 2", "4")
     for bad in (-1.0, math.inf, math.nan):
-        with pytest.raises(InputError, match=r"^support_tol must be a finite number >= 0; got"):
+        with pytest.raises(InputError) as info:
             containment_scale(n, [2.0, 3.0, 1.0, 1.0], [1.0, 0.5, 0.0, -1.0], support_tol=bad)
+        assert_message(info, "support_tol", "finite number >= 0", str(bad))
 
 
 def test_containment_scale_negative_offset_is_origin_outside():
@@ -156,10 +165,9 @@ def test_containment_scale_negative_offset_is_origin_outside():
 
 def test_a_negative_offset_names_the_worst_facet():
     n = np.eye(3)
-    with pytest.raises(OriginOutsideError, match=(
-            r"offsets\[2\] is -2 < 0: the reference point lies outside that facet; expected offsets >= 0 "
-            r"\(reference point inside the set or on its boundary\)")):
+    with pytest.raises(OriginOutsideError) as info:
         containment_scale(n, [1.0, -0.5, -2.0], [1.0, 1.0, 1.0])
+    assert_message(info, "offsets[2] is -2 < 0", "outside that facet", "offsets >= 0", "inside the set or on its boundary")
 
 
 # -------------------------------------------------------------------------------- exact containment

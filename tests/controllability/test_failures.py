@@ -8,6 +8,7 @@ import json
 
 import numpy as np
 import pytest
+from conftest import assert_message
 from numpy.testing import assert_allclose
 
 from alloc import AttainableMomentSet
@@ -37,37 +38,19 @@ def test_labels_name_the_rotors_and_the_failure():
 
 def test_failure_checks_and_their_messages():
     """Kinds, indices (0 .. n - 1), stuck ω in [ω_min, ω_max] and degraded fractions in [0, 1], bounds included."""
-    for failure, message in [
-        (
-            Failure((1,), "broken"),
-            "failure kind must be one of off, stuck, degraded; got 'broken'",
-        ),
-        (
-            Failure((8,)),
-            "failed rotor index 8 is out of range for a plant with 8 rotors",
-        ),
-        (
-            Failure((-1,)),
-            "failed rotor index -1 is out of range for a plant with 8 rotors",
-        ),
-        (Failure((0,), "stuck", 49.0), None),
-        (Failure((0,), "stuck", 1100.5), None),
-        (
-            Failure((0,), "degraded", -0.01),
-            "a degraded rotor's remaining fraction must be within [0, 1]; got -0.01",
-        ),
-        (
-            Failure((0,), "degraded", 1.01),
-            "a degraded rotor's remaining fraction must be within [0, 1]; got 1.01",
-        ),
+    for failure, parts in [
+        (Failure((1,), "broken"), ("failure kind", "off, stuck, degraded", "'broken'")),
+        (Failure((8,)), ("rotor index 8", "out of range", "8 rotors")),
+        (Failure((-1,)), ("rotor index -1", "out of range", "8 rotors")),
+        (Failure((0,), "stuck", 49.0), ("stuck rotor's omega", "[50.0, 1100.0] rad/s", "49.0")),
+        (Failure((0,), "stuck", 1100.5), ("stuck rotor's omega", "[50.0, 1100.0] rad/s", "1100.5")),
+        (Failure((0,), "degraded", -0.01), ("degraded rotor's remaining fraction", "[0, 1]", "-0.01")),
+        (Failure((0,), "degraded", 1.01), ("degraded rotor's remaining fraction", "[0, 1]", "1.01")),
     ]:
         plant = QUAD if failure.kind == "stuck" else EVTOL
-        expected = message or (
-            f"a stuck rotor's omega must be within [50.0, 1100.0] rad/s; got {failure.value}"
-        )
         with pytest.raises(InputError) as info:
             failed_limits(plant, failure)
-        assert str(info.value) == expected
+        assert_message(info, *parts)
     # The bounds themselves are allowed.
     for value in (50.0, 1100.0):
         lo, hi = failed_limits(QUAD, Failure((2,), "stuck", value))

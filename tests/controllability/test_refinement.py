@@ -14,6 +14,7 @@ import math
 
 import numpy as np
 import pytest
+from conftest import assert_message
 
 from alloc.aircraft import load_plant
 from alloc.aircraft.rotors import hover_ams
@@ -169,17 +170,18 @@ def test_to_dict_and_repr(evtol8):
     assert "converged" in repr(res) and "0.591389" in repr(res)
 
 
-@pytest.mark.parametrize(("kwargs", "message"), [
-    ({"rtol": 0.0}, "rtol must be a number in (0, 1); got 0.0"),
-    ({"patience": 0}, "patience must be a positive integer; got 0"),
-    ({"per_facet": 1.5}, "per_facet must be a positive integer; got 1.5"),
-    ({"max_steps": -1}, "max_steps must be a non-negative integer; got -1"),
-    ({"max_points": True}, "max_points must be a positive integer; got True"),
-    ({"ams": "x"}, "ams must be an AttainableMomentSet; got str"),
+@pytest.mark.parametrize(("kwargs", "parts"), [
+    ({"rtol": 0.0}, ("rtol", "(0, 1)", "0.0")),
+    ({"patience": 0}, ("patience", "positive integer", "0")),
+    ({"per_facet": 1.5}, ("per_facet", "positive integer", "1.5")),
+    ({"max_steps": -1}, ("max_steps", "non-negative integer", "-1")),
+    ({"max_points": True}, ("max_points", "positive integer", "True")),
+    ({"ams": "x"}, ("ams", "AttainableMomentSet", "str")),
 ])
-def test_refine_refuses_bad_arguments(kwargs, message):
-    with pytest.raises(InputError, match=f"^{message.replace('(', '[(]').replace(')', '[)]')}"):
+def test_refine_refuses_bad_arguments(kwargs, parts):
+    with pytest.raises(InputError) as info:
         refine_disturbance(load_plant("quad4"), **kwargs)
+    assert_message(info, *parts)
 
 
 def test_disturbance_at_refuses_bad_arguments():

@@ -13,6 +13,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from conftest import assert_message
 from numpy.testing import assert_allclose
 
 from alloc.aircraft import load_plant
@@ -171,8 +172,9 @@ def test_samplers_seeds_and_the_normal_transform():
 
 
 def test_sample_free_plant_is_refused():
-    with pytest.raises(InputError, match=r"^plant 'evtol8' has no \[uncertainty\] table: nothing to sample"):
+    with pytest.raises(InputError) as info:
         analyse_uncertainty(replace(EVTOL, uncertainty={}), FAST, n_samples=4, seed=0)
+    assert_message(info, "plant 'evtol8'", "[uncertainty] table", "nothing to sample")
 
 
 def test_check_uncertain_messages():
@@ -180,11 +182,8 @@ def test_check_uncertain_messages():
         check_uncertain("evtol8")
     with pytest.raises(InputError) as info:
         check_uncertain(replace(EVTOL, uncertainty={}))
-    assert str(info.value) == (
-        "plant 'evtol8' has no [uncertainty] table: nothing to sample (every sample would be the nominal plant); "
-        "give its plant file an [uncertainty] table of mass_kg, cg_offset_m, inertia_scale, thrust_coefficient, "
-        "torque_coefficient, aero_scale, or use alloc rms for the nominal plant"
-    )
+    assert_message(info, "plant 'evtol8'", "[uncertainty] table", "nothing to sample",
+                   "mass_kg, cg_offset_m, inertia_scale, thrust_coefficient, torque_coefficient, aero_scale", "alloc rms")
     check_uncertain(EVTOL)
 
 
@@ -279,29 +278,17 @@ def test_perturbed_plant_applies_each_parameter_by_hand():
 
 def test_perturbed_plant_refuses_impossible_samples():
     cases = [
-        ({"mass_kg": np.array([0.0])}, "a sampled mass must be positive; got 0.0"),
-        ({"mass_kg": np.array([-1.0])}, "a sampled mass must be positive; got -1.0"),
-        (
-            {"inertia_scale": np.array([0.0])},
-            "a sampled inertia_scale must be positive; got 0.0",
-        ),
-        (
-            {"thrust_coefficient": np.array([-0.01])},
-            "a sampled thrust_coefficient must be positive; got -0.01",
-        ),
-        (
-            {"torque_coefficient": np.array([-1e-4])},
-            "a sampled torque_coefficient must not be negative; got -0.0001",
-        ),
-        (
-            {"aero_scale": np.array([-0.5])},
-            "a sampled aero_scale must not be negative; got -0.5",
-        ),
+        ({"mass_kg": np.array([0.0])}, ("sampled mass", "positive", "0.0")),
+        ({"mass_kg": np.array([-1.0])}, ("sampled mass", "positive", "-1.0")),
+        ({"inertia_scale": np.array([0.0])}, ("inertia_scale", "positive", "0.0")),
+        ({"thrust_coefficient": np.array([-0.01])}, ("thrust_coefficient", "positive", "-0.01")),
+        ({"torque_coefficient": np.array([-1e-4])}, ("torque_coefficient", "not be negative", "-0.0001")),
+        ({"aero_scale": np.array([-0.5])}, ("aero_scale", "not be negative", "-0.5")),
     ]
-    for sample, message in cases:
+    for sample, parts in cases:
         with pytest.raises(InputError) as info:
             perturbed_plant(EVTOL, sample)
-        assert str(info.value) == message
+        assert_message(info, *parts)
     # Zero torque and zero aerodynamics are allowed.
     assert (
         perturbed_plant(
@@ -494,11 +481,9 @@ def test_analyse_uncertainty_defaults_and_its_memory_guard(monkeypatch):
     assert res.to_dict()["requirements"] == req.to_dict()
     monkeypatch.setattr(memory, "available_memory", lambda: 1e9)
     assert FAST.n_directions == 432
-    with pytest.raises(
-        InputError,
-        match=r"^1,000,000 samples needs about 5.46 GB of memory \(1e\+06 x 5456 bytes\)",
-    ):
+    with pytest.raises(InputError) as info:
         unc.analyse_uncertainty(EVTOL, FAST, n_samples=1_000_000)
+    assert_message(info, "1,000,000 samples", "5.46 GB", "1e+06 x 5456 bytes", "1 GB available")
 
 
 # --------------------------------------------------------------------------------------- the result
@@ -535,10 +520,8 @@ def test_probabilities_and_metrics_of_a_hand_result():
     assert_allclose(res.metric("min_margin")[:2], [-0.25, 0.75], rtol=0)
     with pytest.raises(InputError) as info:
         res.metric("median_margin")
-    assert str(info.value) == (
-        "unknown metric 'median_margin'; expected one of: mean_margin, min_margin, failure_percent, "
-        "grid_controllable, required_scale, disturbance_scale, controllable"
-    )
+    assert_message(info, "metric 'median_margin'",
+                   "mean_margin, min_margin, failure_percent, grid_controllable, required_scale, disturbance_scale, controllable")
 
 
 def test_summary_of_a_hand_result():

@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import random_ams, random_cloud
+from conftest import assert_message, random_ams, random_cloud
 from numpy.testing import assert_allclose
 
 from alloc import AttainableMomentSet, boundary_scale, uniform_directions
@@ -109,8 +109,9 @@ def test_worst_direction_record():
     twin = WorstDirection(np.array([0.6, 0.8]), -0.25, 1.0, 1.5, 2.0, 40, -0.2, 12, np.array([[0.6, -0.8]]))
     assert twin.to_dict(channels=("n_z", "p_dot"))["tied_directions"] == [{"n_z": 0.6, "p_dot": -0.8}]
     assert w.to_dict(channels=("n_z", "p_dot"))["direction"] == {"n_z": 0.6, "p_dot": 0.8}
-    with pytest.raises(ShapeError, match=r"^channels has 1 names; expected 2"):
+    with pytest.raises(ShapeError) as info:
         w.to_dict(channels=("n_z",))
+    assert_message(info, "channels", "1 names", "2")
     lost = WorstDirection(np.array([1.0, 0.0]), -math.inf, math.inf, 1.0, 0.0, 1, -math.inf, 1)
     assert lost.to_dict()["margin"] is None and lost.to_dict()["a_disturbance"] is None
 
