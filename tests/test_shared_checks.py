@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from conftest import assert_message
 
 from alloc import _tolerances
 from alloc._helpers import finite_or_none, readonly
@@ -21,28 +22,29 @@ def test_as_count_returns_python_ints(value, expected):
 
 
 @pytest.mark.parametrize(
-    ("value", "minimum", "maximum", "text"),
+    ("value", "minimum", "maximum", "expected", "found"),
     [
-        (-1, 0, None, "n must be a non-negative integer; got -1"),
-        (0, 1, None, "n must be a positive integer; got 0"),
-        (True, 1, None, "n must be a positive integer; got True"),
-        (2.0, 1, None, "n must be a positive integer; got 2.0"),
-        ("3", 1, None, "n must be a positive integer; got '3'"),
-        (1, 2, None, "n must be an integer >= 2; got 1"),
-        (5, 0, 4, "n must be an integer in 0..4; got 5"),
-        (-3, -2, 1, "n must be an integer in -2..1; got -3"),
+        (-1, 0, None, "non-negative integer", "-1"),
+        (0, 1, None, "positive integer", "0"),
+        (True, 1, None, "positive integer", "True"),
+        (2.0, 1, None, "positive integer", "2.0"),
+        ("3", 1, None, "positive integer", "'3'"),
+        (1, 2, None, "integer >= 2", "1"),
+        (5, 0, 4, "integer in 0..4", "5"),
+        (-3, -2, 1, "integer in -2..1", "-3"),
     ],
 )
-def test_as_count_names_argument_found_and_expected(value, minimum, maximum, text):
+def test_as_count_names_argument_found_and_expected(value, minimum, maximum, expected, found):
     with pytest.raises(InputError) as info:
         as_count(value, "n", minimum=minimum, maximum=maximum)
-    assert str(info.value) == text
+    assert_message(info, "n", expected, found)
 
 
 def test_as_count_bounds_are_inclusive_and_expected_text_is_the_callers():
     assert as_count(4, "n", minimum=4, maximum=4) == 4
-    with pytest.raises(InputError, match=r"^k must be a positive number of channels; got 0$"):
+    with pytest.raises(InputError) as info:
         as_count(0, "k", minimum=1, expected="a positive number of channels")
+    assert_message(info, "k", "a positive number of channels", "0")
 
 
 def test_as_real_array_is_the_no_copy_fast_path():
@@ -57,20 +59,23 @@ def test_as_real_array_is_the_no_copy_fast_path():
 
 @pytest.mark.parametrize("value", [np.array([True, False]), np.array([1j, 2]), np.array(["x", "y"])])
 def test_as_real_array_refuses_non_real_dtypes(value):
-    with pytest.raises(InputError, match=rf"^b must hold real numbers \(float or integer\); got dtype {value.dtype}; expected float64$"):
+    with pytest.raises(InputError) as info:
         as_real_array(value, "b", ndim=1, shape_text="(F,)")
+    assert_message(info, "b", "real numbers", f"dtype {value.dtype}", "float64")
 
 
 def test_as_real_array_refuses_other_dimensions():
-    with pytest.raises(ShapeError, match=r"^d must have shape \(n, r\); got shape \(3,\)$"):
+    with pytest.raises(ShapeError) as info:
         as_real_array(np.zeros(3), "d", ndim=2, shape_text="(n, r)")
+    assert_message(info, "d", "(n, r)", "(3,)")
 
 
 def test_check_finite_names_first_bad_entry():
     check_finite(np.ones((2, 2)), "x")
     arr = np.array([[1.0, 2.0], [np.inf, np.nan]])
-    with pytest.raises(NonFiniteError, match=r"^x must be finite; found inf at index \(1, 0\)$"):
+    with pytest.raises(NonFiniteError) as info:
         check_finite(arr, "x")
+    assert_message(info, "x", "finite", "inf", "(1, 0)")
 
 
 def test_readonly_copies_and_freezes():

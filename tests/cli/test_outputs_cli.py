@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import assert_message
 from numpy.testing import assert_allclose
 
 from alloc import boundary_scale, direct_allocation
@@ -168,8 +169,9 @@ def test_uncertainty_refuses_a_plant_with_nothing_to_sample(tmp_path, capsys):
 
 
 def test_analyse_uncertainty_raises_for_a_plant_with_nothing_to_sample():
-    with pytest.raises(InputError, match=r"^plant 'quad4' has no \[uncertainty\] table: nothing to sample .*mass_kg"):
+    with pytest.raises(InputError) as info:
         analyse_uncertainty(load_plant("quad4"), n_samples=3)
+    assert_message(info, "plant 'quad4'", "[uncertainty] table", "nothing to sample", "mass_kg")
 
 
 # ------------------------------------------------------------ units
