@@ -147,7 +147,7 @@ def test_scale_figure_plots_the_relative_difference_on_a_log_axis(tmp_path):
     assert_allclose(np.sort(y)[:50], plots.ERROR_FLOOR)  # exact zeros at the stated floor
     assert_allclose(np.sort(y)[50:], 1e-14, rtol=1e-12)
     assert "0" in {t.get_text() for t in ax.get_yticklabels()}
-    assert "exact agreement (0) drawn at 1e-17" in fig._suptitle.get_text()
+    assert "exact agreement (0) drawn at 1e-17" in fig.get_suptitle()
     tol = [ln for ln in ax.lines if list(ln.get_ydata()) == [1e-9, 1e-9]]
     assert len(tol) == 1 and tol[0].get_color() == plots._colour("hrep", 0)
     notes = " ".join(t.get_text() for t in fig.axes[1].texts)

@@ -3,6 +3,7 @@ commands (derived by hand), demands in blocks."""
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 
 import numpy as np
@@ -172,7 +173,7 @@ class _FailingSolver:
     def solve(self, d):
         sol = self.real.solve(d)
         if d[0] < 0 and np.count_nonzero(d) == 1:
-            return type(sol)(**{**sol.__dict__, "status": "infeasible"}) if hasattr(sol, "__dict__") else sol._replace(status="infeasible")
+            return dataclasses.replace(sol, status="infeasible")
         return sol
 
 
