@@ -22,8 +22,9 @@ from alloc import boundary_scale
 from alloc.aircraft import load_plant
 from alloc.cli import main
 from alloc.controllability.containment import exact_containment
+from alloc.controllability.directions import maneuver_scale
 from alloc.controllability.requirements import Requirements
-from alloc.controllability.rms import _evaluate, analyse
+from alloc.controllability.rms import analyse
 
 EVTOL = load_plant("evtol8")
 PLANT, REQ = corner_case()
@@ -75,10 +76,10 @@ def test_mirror_symmetric_vehicle_gives_mirror_symmetric_margins(evtol8_rms):
     d = np.random.default_rng(3).standard_normal((300, 4)) * [2.0, 17.0, 17.0, 2.0]
     d /= np.linalg.norm(d, axis=1)[:, None]
     mirror = d * [1, -1, 1, -1]
-    a = _evaluate(d, evtol8_rms.disturbance, evtol8_rms.ams, evtol8_rms.requirements)
-    b = _evaluate(mirror, evtol8_rms.disturbance, evtol8_rms.ams, evtol8_rms.requirements)
-    for x, y in zip(a[:3], b[:3]):
-        assert_allclose(x, y, rtol=1e-7)
+    req = evtol8_rms.requirements
+    limits = [req.maneuver[c] for c in req.channels]
+    for scale in (evtol8_rms.disturbance.hull.ray_scale, lambda x: maneuver_scale(x, limits), lambda x: boundary_scale(evtol8_rms.ams, x)):
+        assert_allclose(scale(d), scale(mirror), rtol=1e-7)
 
 
 def test_impossible_requirement_shows_as_failures():

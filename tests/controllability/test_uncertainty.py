@@ -429,19 +429,33 @@ def test_default_requirements_and_lost_hover_samples():
     ] and res.disturbance_scales.tolist() == [0.0]
 
 
+def one_direction_result(margins: list[float]) -> UncertaintyResult:
+    """A result of one query direction, so each sample's min margin is its margin."""
+    n = len(margins)
+    return UncertaintyResult(
+        margins=np.array(margins, float)[:, None],
+        directions=np.array([[1.0, 0.0, 0.0]]),
+        samples=[{}] * n,
+        sampler="sobol",
+        seed=7,
+        disturbance_scales=np.ones(n),
+        required_scales=np.ones(n),
+        plant_name="hand",
+        parameters=("mass_kg",),
+        requirements=None,
+    )
+
+
 def test_quantiles_keep_minus_infinity_of_lost_samples():
     """x = (-inf, -inf, 1, 2, 3): the 5 % and 50 % quantiles by linear interpolation (positions 0.2 and 2) are -inf and 1;
-    95 % (position 3.8) is 2.8."""
+    95 % (position 3.8) is 2.8.  x = (1, 2, 3, 4): positions 0.15, 1.5 and 2.85 give 1.15, 2.5 and 3.85."""
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # -inf - -inf inside the interpolation is silent
-        got = unc._quantiles(
-            np.array([3.0, -np.inf, 1.0, -np.inf, 2.0]), (0.05, 0.5, 0.95)
-        )
+        got = one_direction_result([3.0, -np.inf, 1.0, -np.inf, 2.0]).to_dict()["min_margin"]["quantiles_5_50_95"]
     assert got[0] == -np.inf and got[1] == 1.0
     assert_allclose(got[2], 2.8, rtol=1e-15)
-    assert_allclose(
-        unc._quantiles(np.array([1.0, 2.0, 3.0, 4.0]), (0.5,)), [2.5], rtol=0
-    )
+    got = one_direction_result([1.0, 2.0, 3.0, 4.0]).to_dict()["min_margin"]["quantiles_5_50_95"]
+    assert_allclose(got, [1.15, 2.5, 3.85], rtol=1e-15)
 
 
 def test_samples_size_guard(monkeypatch):
