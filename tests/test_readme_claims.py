@@ -239,10 +239,9 @@ def test_every_report_json_carries_units_and_provenance(report_runs, name):
     three = ["n_z", "p_dot", "r_dot"] if name in ("verify", "rms-study") else ["n_z", "p_dot", "q_dot", "r_dot"]
     channels = data.get("channels", three)
     assert set(channels) <= set(units), (channels, units)
-    from alloc.cli._common import CHANNEL_UNITS
-
+    si = {"n_z": "1", "p_dot": "rad/s^2", "q_dot": "rad/s^2", "r_dot": "rad/s^2", "C_l": "1", "C_m": "1", "C_n": "1"}
     for c in channels:
-        assert units[c] == CHANNEL_UNITS.get(c, units[c]), c
+        assert units[c] == si[c], c
     assert {"alloc", "packages", "python", "timestamp", "command"} <= set(data["provenance"])
     if name in ANALYSES:
         req = data["requirements"]

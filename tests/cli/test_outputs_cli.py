@@ -16,7 +16,6 @@ from numpy.testing import assert_allclose
 from alloc import boundary_scale, direct_allocation
 from alloc.aircraft import hover_ams, load_plant
 from alloc.cli import main
-from alloc.cli._common import CHANNEL_UNITS, ROTOR_INPUT_UNIT
 from alloc.controllability.uncertainty import analyse_uncertainty
 from alloc.errors import InputError
 from alloc.runtime.data import builtin_set_path
@@ -180,7 +179,7 @@ def test_ams_out_states_its_units_and_keeps_its_numbers(tmp_path, capsys):
     assert main(["ams", "--channels", "n_z", "p_dot", "r_dot", "--out", str(out)]) == 0
     assert capsys.readouterr().out.rstrip().endswith(f"wrote {out}")
     data = json.loads(out.read_text())
-    assert data["units"] == {"n_z": "1", "p_dot": "rad/s^2", "r_dot": "rad/s^2", "u": ROTOR_INPUT_UNIT,
+    assert data["units"] == {"n_z": "1", "p_dot": "rad/s^2", "r_dot": "rad/s^2", "u": "rad^2/s^2 (u = omega^2)",
                              "convention": data["units"]["convention"]}
     assert data["units"]["convention"].startswith("SI: every value of a channel is in the unit above")
     plant = load_plant("evtol8")
@@ -198,7 +197,7 @@ def test_rms_json_states_one_units_convention(tmp_path):
     text = (out / "rms.json").read_text()
     assert "deg/s" not in text
     data = json.loads(text)
-    assert {c: data["units"][c] for c in data["channels"]} == {c: CHANNEL_UNITS[c] for c in ("n_z", "p_dot", "q_dot", "r_dot")}
+    assert {c: data["units"][c] for c in data["channels"]} == {"n_z": "1", "p_dot": "rad/s^2", "q_dot": "rad/s^2", "r_dot": "rad/s^2"}
     req = data["requirements"]
     assert req["scales"]["p_dot"] == math.radians(1000.0) and req["maneuver"]["p_dot"] == math.radians(90.0)
     assert req["scales"]["n_z"] == 2.0 and req["scales"]["r_dot"] == math.radians(120.0)
