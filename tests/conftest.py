@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -24,6 +25,14 @@ def _private_aero_cache(tmp_path_factory):
         os.environ["ALLOC_CACHE_DIR"] = previous
 
 
+def assert_message(info: pytest.ExceptionInfo, *parts: str) -> None:
+    """The raised error's message holds each of ``parts`` as whole words: what a user reads in it (the argument's
+    name, what was found, what was expected), in any order and whatever the wording around them."""
+    text = str(info.value)
+    missing = [part for part in parts if not re.search(rf"(?<!\w){re.escape(part)}(?!\w)", text)]
+    assert not missing, f"{missing} not in the message {text!r}"
+
+
 def random_set(k: int, m: int, seed: int, *, inside: bool = True) -> AttainableMomentSet:
     """A random set with asymmetric limits and an origin at a random interior point."""
     rng = np.random.default_rng(seed)
@@ -32,6 +41,12 @@ def random_set(k: int, m: int, seed: int, *, inside: bool = True) -> AttainableM
     u_max = rng.random(m) + 0.1
     origin = B @ (u_min + (u_max - u_min) * rng.uniform(0.2, 0.8, m)) if inside else None
     return AttainableMomentSet(B, u_min, u_max, origin=origin)
+
+
+def identity_set(lo, hi, origin=None) -> AttainableMomentSet:
+    """B = I with the limits ``lo``, ``hi`` (length k each): effector j makes channel j alone."""
+    lo = np.asarray(lo, float)
+    return AttainableMomentSet(np.eye(lo.size), lo, np.asarray(hi, float), origin=origin)
 
 
 def _degenerate_matrices() -> dict[str, np.ndarray]:

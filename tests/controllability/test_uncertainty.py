@@ -13,6 +13,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from conftest import assert_message
 from numpy.testing import assert_allclose
 
 from alloc.aircraft import load_plant
@@ -171,8 +172,9 @@ def test_samplers_seeds_and_the_normal_transform():
 
 
 def test_sample_free_plant_is_refused():
-    with pytest.raises(InputError, match=r"^plant 'evtol8' has no \[uncertainty\] table: nothing to sample"):
+    with pytest.raises(InputError) as info:
         analyse_uncertainty(replace(EVTOL, uncertainty={}), FAST, n_samples=4, seed=0)
+    assert_message(info, "plant 'evtol8'", "[uncertainty] table", "nothing to sample")
 
 
 def test_check_uncertain_messages():
@@ -180,11 +182,8 @@ def test_check_uncertain_messages():
         check_uncertain("evtol8")
     with pytest.raises(InputError) as info:
         check_uncertain(replace(EVTOL, uncertainty={}))
-    assert str(info.value) == (
-        "plant 'evtol8' has no [uncertainty] table: nothing to sample (every sample would be the nominal plant); "
-        "give its plant file an [uncertainty] table of mass_kg, cg_offset_m, inertia_scale, thrust_coefficient, "
-        "torque_coefficient, aero_scale, or use alloc rms for the nominal plant"
-    )
+    assert_message(info, "plant 'evtol8'", "[uncertainty] table", "nothing to sample",
+                   "mass_kg, cg_offset_m, inertia_scale, thrust_coefficient, torque_coefficient, aero_scale", "alloc rms")
     check_uncertain(EVTOL)
 
 
@@ -279,29 +278,17 @@ def test_perturbed_plant_applies_each_parameter_by_hand():
 
 def test_perturbed_plant_refuses_impossible_samples():
     cases = [
-        ({"mass_kg": np.array([0.0])}, "a sampled mass must be positive; got 0.0"),
-        ({"mass_kg": np.array([-1.0])}, "a sampled mass must be positive; got -1.0"),
-        (
-            {"inertia_scale": np.array([0.0])},
-            "a sampled inertia_scale must be positive; got 0.0",
-        ),
-        (
-            {"thrust_coefficient": np.array([-0.01])},
-            "a sampled thrust_coefficient must be positive; got -0.01",
-        ),
-        (
-            {"torque_coefficient": np.array([-1e-4])},
-            "a sampled torque_coefficient must not be negative; got -0.0001",
-        ),
-        (
-            {"aero_scale": np.array([-0.5])},
-            "a sampled aero_scale must not be negative; got -0.5",
-        ),
+        ({"mass_kg": np.array([0.0])}, ("sampled mass", "positive", "0.0")),
+        ({"mass_kg": np.array([-1.0])}, ("sampled mass", "positive", "-1.0")),
+        ({"inertia_scale": np.array([0.0])}, ("inertia_scale", "positive", "0.0")),
+        ({"thrust_coefficient": np.array([-0.01])}, ("thrust_coefficient", "positive", "-0.01")),
+        ({"torque_coefficient": np.array([-1e-4])}, ("torque_coefficient", "not be negative", "-0.0001")),
+        ({"aero_scale": np.array([-0.5])}, ("aero_scale", "not be negative", "-0.5")),
     ]
-    for sample, message in cases:
+    for sample, parts in cases:
         with pytest.raises(InputError) as info:
             perturbed_plant(EVTOL, sample)
-        assert str(info.value) == message
+        assert_message(info, *parts)
     # Zero torque and zero aerodynamics are allowed.
     assert (
         perturbed_plant(
@@ -442,19 +429,33 @@ def test_default_requirements_and_lost_hover_samples():
     ] and res.disturbance_scales.tolist() == [0.0]
 
 
+def one_direction_result(margins: list[float]) -> UncertaintyResult:
+    """A result of one query direction, so each sample's min margin is its margin."""
+    n = len(margins)
+    return UncertaintyResult(
+        margins=np.array(margins, float)[:, None],
+        directions=np.array([[1.0, 0.0, 0.0]]),
+        samples=[{}] * n,
+        sampler="sobol",
+        seed=7,
+        disturbance_scales=np.ones(n),
+        required_scales=np.ones(n),
+        plant_name="hand",
+        parameters=("mass_kg",),
+        requirements=None,
+    )
+
+
 def test_quantiles_keep_minus_infinity_of_lost_samples():
     """x = (-inf, -inf, 1, 2, 3): the 5 % and 50 % quantiles by linear interpolation (positions 0.2 and 2) are -inf and 1;
-    95 % (position 3.8) is 2.8."""
+    95 % (position 3.8) is 2.8.  x = (1, 2, 3, 4): positions 0.15, 1.5 and 2.85 give 1.15, 2.5 and 3.85."""
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # -inf - -inf inside the interpolation is silent
-        got = unc._quantiles(
-            np.array([3.0, -np.inf, 1.0, -np.inf, 2.0]), (0.05, 0.5, 0.95)
-        )
+        got = one_direction_result([3.0, -np.inf, 1.0, -np.inf, 2.0]).to_dict()["min_margin"]["quantiles_5_50_95"]
     assert got[0] == -np.inf and got[1] == 1.0
     assert_allclose(got[2], 2.8, rtol=1e-15)
-    assert_allclose(
-        unc._quantiles(np.array([1.0, 2.0, 3.0, 4.0]), (0.5,)), [2.5], rtol=0
-    )
+    got = one_direction_result([1.0, 2.0, 3.0, 4.0]).to_dict()["min_margin"]["quantiles_5_50_95"]
+    assert_allclose(got, [1.15, 2.5, 3.85], rtol=1e-15)
 
 
 def test_samples_size_guard(monkeypatch):
@@ -494,11 +495,9 @@ def test_analyse_uncertainty_defaults_and_its_memory_guard(monkeypatch):
     assert res.to_dict()["requirements"] == req.to_dict()
     monkeypatch.setattr(memory, "available_memory", lambda: 1e9)
     assert FAST.n_directions == 432
-    with pytest.raises(
-        InputError,
-        match=r"^1,000,000 samples needs about 5.46 GB of memory \(1e\+06 x 5456 bytes\)",
-    ):
+    with pytest.raises(InputError) as info:
         unc.analyse_uncertainty(EVTOL, FAST, n_samples=1_000_000)
+    assert_message(info, "1,000,000 samples", "5.46 GB", "1e+06 x 5456 bytes", "1 GB available")
 
 
 # --------------------------------------------------------------------------------------- the result
@@ -535,10 +534,8 @@ def test_probabilities_and_metrics_of_a_hand_result():
     assert_allclose(res.metric("min_margin")[:2], [-0.25, 0.75], rtol=0)
     with pytest.raises(InputError) as info:
         res.metric("median_margin")
-    assert str(info.value) == (
-        "unknown metric 'median_margin'; expected one of: mean_margin, min_margin, failure_percent, "
-        "grid_controllable, required_scale, disturbance_scale, controllable"
-    )
+    assert_message(info, "metric 'median_margin'",
+                   "mean_margin, min_margin, failure_percent, grid_controllable, required_scale, disturbance_scale, controllable")
 
 
 def test_summary_of_a_hand_result():
