@@ -80,7 +80,7 @@ def rms_evtol8():
 def test_verify_defaults_are_the_quick_start_run():
     """README l. 17-19, 130: ``alloc verify`` runs 10,000 directions, seed 0, against lp:highs, on evtol8's
     hover AMS in (n_z, ṗ, ṙ) with the origin at hover; the header's set has k = 3, m = 8 and 56 facets."""
-    from alloc.cli._common import set_from_args
+    from alloc.cli._sets import set_from_args
 
     args = build_parser().parse_args(["verify"])
     assert (args.directions, args.seed, args.reference) == (10_000, 0, "lp:highs")
@@ -239,7 +239,7 @@ def test_every_report_json_carries_units_and_provenance(report_runs, name):
     three = ["n_z", "p_dot", "r_dot"] if name in ("verify", "rms-study") else ["n_z", "p_dot", "q_dot", "r_dot"]
     channels = data.get("channels", three)
     assert set(channels) <= set(units), (channels, units)
-    from alloc.cli._common import CHANNEL_UNITS
+    from alloc.cli._units import CHANNEL_UNITS
 
     for c in channels:
         assert units[c] == CHANNEL_UNITS.get(c, units[c]), c
@@ -904,7 +904,7 @@ def test_default_executors_are_process_for_uncertainty_and_serial_elsewhere():
 def test_sweep_process_pools_run_one_blas_thread_per_worker(monkeypatch):
     """README l. 498: the sweep commands start process pools with one BLAS thread per worker (and leave the
     parent's environment as it was)."""
-    from alloc.cli._common import sweep_executor
+    from alloc.cli._execution import sweep_executor
 
     names = ["OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS"]
     for name in names:
@@ -927,7 +927,7 @@ def test_the_layout_and_development_files_exist():
                    "controllability.failures", "controllability.uncertainty",
                    "design.requirement_set", "design.problem", "design.cost", "design.search", "design.study", "geometry.ray_batch",
                    "controllability.paper", "runtime.executor",
-                   "runtime.files", "runtime.data", "cli._common"):
+                   "runtime.files", "runtime.data", "cli._emit"):
         importlib.import_module(f"alloc.{module}")
     from alloc.cli import COMMANDS
 

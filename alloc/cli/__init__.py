@@ -16,7 +16,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from ..errors import AllocError
-from ._common import Parser
+from ._args import Parser
 
 __all__ = ["COMMANDS", "build_parser", "main"]
 

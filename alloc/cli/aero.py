@@ -6,7 +6,8 @@ import argparse
 from pathlib import Path
 
 from ..errors import AllocError
-from ._common import Parser, plant_arg
+from ._args import Parser, plant_arg
+from ._emit import Report, emit
 
 __all__ = ["add_parser", "run"]
 
@@ -57,9 +58,10 @@ def run(args: argparse.Namespace) -> int:
         raise AllocError(f"output folder {str(args.out)!r} cannot be created: {exc.strerror or exc}") from None
     csv_path, json_path = args.out / f"{plant.name}.csv", args.out / f"{plant.name}.json"
     _refuse_another_geometry(json_path, plant_fingerprint(plant, step_deg=step))
+    # the table's two files are the library's format (the user cache writes them too): write_table stages and renames them
     write_table(table, csv_path, json_path, model_parameters=BuildUpModel(plant).parameters, command=command)
-    print(f"wrote {csv_path} ({table.values.shape[0]} x {table.values.shape[1]} grid, step {step:g} deg) and {json_path}")
-    return 0
+    return emit(Report(lines=[f"wrote {csv_path} ({table.values.shape[0]} x {table.values.shape[1]} grid, step {step:g} deg) "
+                              f"and {json_path}"]), None)
 
 
 def _refuse_another_geometry(json_path: Path, fingerprint: str) -> None:

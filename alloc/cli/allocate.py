@@ -10,17 +10,10 @@ import numpy as np
 from ..allocation.direct import ALLOCATION_METHODS
 from ..allocation.registry import ALLOCATORS
 from ..errors import AllocError
-from ._common import (
-    check_rows_output,
-    load_set_arg,
-    option_arg,
-    options_record,
-    parse_options,
-    provenance,
-    rows_output,
-    set_file_field,
-    set_record,
-)
+from ._args import option_arg, options_record, parse_options
+from ._emit import emit, rows_format, rows_report
+from ._provenance import provenance
+from ._sets import NO_UNITS, load_set_arg, set_record
 
 __all__ = ["ALLOCATOR_CONVENTION", "ALLOCATOR_NOTES", "CONVENTION", "METHOD_CHOICES", "NOTES", "add_parser", "run"]
 
@@ -100,10 +93,9 @@ def run(args: argparse.Namespace) -> int:
     from ..runtime.files import load_rows
 
     method, options = _method_and_options(args.method, parse_options(args.option))  # option names before any file
-    check_rows_output(args.out, "json")
+    rows_format(args.out, "json")
     ams, path = load_set_arg(args.set)
     demands = load_rows(args.demands, what="demands", key="demands")
-    units = set_file_field(path, "units")
     extra = {"set": str(args.set)}
     if method == "direct":
         columns, ran = _direct_columns(ams, demands, options["solver"])
@@ -114,14 +106,10 @@ def run(args: argparse.Namespace) -> int:
         extra |= {"method": method, "options": options_record(options), "tol": tol, "origin": ams.origin,
                   "convention": ALLOCATOR_CONVENTION}
         notes = ALLOCATOR_NOTES
-    rows_output(
-        args.out,
-        columns,
-        "json",
-        extra=extra | {"units": units if isinstance(units, dict) else "the set file's own units (it states none)",
-                       "notes": notes, "set_file": set_record(args.set, path), "provenance": provenance()},
-    )
-    return 0
+    report, writer = rows_report(args.out, columns, "json",
+                                 extra=extra | {"units": ams.units if ams.units is not None else NO_UNITS, "notes": notes,
+                                                "set_file": set_record(args.set, path), "provenance": provenance()})
+    return emit(report, writer)
 
 
 def _method_and_options(name: str, options: dict[str, object]) -> tuple[str, object]:

@@ -8,20 +8,12 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import AllocError
-from ._common import (
-    DEFAULT_PLANT,
-    ROTOR_INPUT_UNIT,
-    dumps,
-    load_plant_arg,
-    output_file,
-    plant_arg,
-    plant_label,
-    plant_record,
-    positive_int,
-    table_text,
-    tilts_text,
-    units_field,
-)
+from ._args import DEFAULT_PLANT, plant_arg, positive_int
+from ._emit import Figure, JsonFile, Report, emit, file_writers
+from ._formatting import table_text
+from ._plants import load_plant_arg, plant_label, plant_record, tilts_text
+from ._sets import channel_names, load_set_arg, set_record
+from ._units import ROTOR_INPUT_UNIT, units_field
 
 __all__ = ["add_parser", "run"]
 
@@ -73,65 +65,62 @@ def run(args: argparse.Namespace) -> int:
         if given:
             raise AllocError(f"{', '.join(given)} applies to a plant; --set {args.set!r} is a set with its own rows: drop "
                              f"{' and '.join(given)}")
-    writer = None if args.out is None else output_file(args.out)  # a bad --out is refused before the table
-    figure_writer = None
-    if args.figure is not None:  # one writer per folder: the folder's lock is held by its writer for the whole run
-        same = writer is not None and args.figure.parent.resolve() == args.out.parent.resolve()
-        figure_writer = writer if same else output_file(args.figure, endings=("png",))
+    # a bad --out is refused before the table; one writer per folder (its lock is held for the whole run)
+    writers = file_writers([(path, endings) for path, endings in ((args.out, None), (args.figure, ("png",))) if path is not None])
     if args.allocators:
         from ..allocation.registry import check_method
 
         for method in args.allocators:
             check_method(method)
     if args.set is not None:
-        ams, channels, label, record = _set_summary(args)
+        ams, channels, label, record, lines = _set_summary(args)
     else:
-        ams, channels, label, record = _plant_summary(args)
-    if figure_writer is not None and figure_writer is not writer:
-        with figure_writer:
-            _figure(args, ams, channels, label, figure_writer)
-    if writer is not None:
-        with writer:
-            writer.write_text(args.out.name, dumps(record))
-            if figure_writer is writer:
-                _figure(args, ams, channels, label, writer)
-        print(f"wrote {args.out}")
-    if figure_writer is not None:
-        print(f"wrote {args.figure}")
-    return 0
+        ams, channels, label, record, lines = _plant_summary(args)
+    files: list = []
+    if args.out is not None:
+        files.append(JsonFile(args.out.name, record, provenance=False, target=args.out))
+    if args.figure is not None:
+        reaches, reach_lines = _reaches(args, ams, channels)
+        lines += reach_lines
+
+        def draw(path) -> None:
+            from .. import plots
+
+            plots.plot_ams(ams, path, channels=channels, reaches=reaches,
+                           title=f"attainable moment set of {label} (k = {ams.k}, m = {ams.m})")
+
+        files.append(Figure(args.figure.name, draw, target=args.figure))
+    return emit(Report(files=files, lines=lines), writers)
 
 
-def _print_extent_and_acai(ams, channels, what: str, note: str = "") -> None:
+def _extent_and_acai_lines(ams, channels, what: str, note: str = "") -> list[str]:
+    """The extent of the set along each channel from ``what`` (its origin), and its ACAI in both conventions."""
     from ..allocation import acai
     from ..rays import boundary_scale
 
     eye = np.eye(ams.k)
     up, down = boundary_scale(ams, eye), boundary_scale(ams, -eye)
     rows = [[c, f"{-down[i]:+.6g}", f"{up[i]:+.6g}"] for i, c in enumerate(channels)]
-    print(f"extent from {what} along each channel{note}:")
-    print(table_text(rows, ["channel", "min", "max"]))
-    print(f"ACAI (signed distance from {what} to the boundary, channel units, unscaled): {acai(ams):+.6g} "
-          f"(Du et al.'s convention: {acai(ams, convention='du'):+.6g})")
+    return [f"extent from {what} along each channel{note}:", table_text(rows, ["channel", "min", "max"]),
+            f"ACAI (signed distance from {what} to the boundary, channel units, unscaled): {acai(ams):+.6g} "
+            f"(Du et al.'s convention: {acai(ams, convention='du'):+.6g})"]
 
 
 def _set_summary(args: argparse.Namespace):
-    from ._common import load_set_arg, set_file_field
-
+    """The set of ``--set``: the set, its channels, its label, the set-file record and the printed summary."""
     ams, path = load_set_arg(args.set)
-    names = set_file_field(path, "channels")
-    channels = tuple(names) if isinstance(names, list) and len(names) == ams.k else tuple(f"v{i + 1}" for i in range(ams.k))
-    print(f"set {args.set} ({path}): k = {ams.k}, m = {ams.m}, {ams.n_facets} facets, volume {ams.volume:.6g}")
-    print("B (rows: " + ", ".join(channels) + "):")
-    print(np.array2string(ams.B, precision=5, suppress_small=True, max_line_width=160))
-    _print_extent_and_acai(ams, channels, "the origin")
-    from ._common import set_record
-
+    channels = channel_names(ams)
+    lines = [f"set {args.set} ({path}): k = {ams.k}, m = {ams.m}, {ams.n_facets} facets, volume {ams.volume:.6g}",
+             "B (rows: " + ", ".join(channels) + "):",
+             np.array2string(ams.B, precision=5, suppress_small=True, max_line_width=160),
+             *_extent_and_acai_lines(ams, channels, "the origin")]
     record = ({"description": f"the set {args.set}, written by alloc ams"} | ams.to_dict()
               | {"channels": list(channels), "set_file": set_record(args.set, path)})
-    return ams, channels, f"set {args.set}", record
+    return ams, channels, f"set {args.set}", record, lines
 
 
 def _plant_summary(args: argparse.Namespace):
+    """A plant's hover AMS: the set, its channels, its label, the set-file record and the printed summary."""
     from ..aircraft import effectiveness_matrix, hover_ams
     from ..aircraft.channels import check_channels
 
@@ -142,20 +131,20 @@ def _plant_summary(args: argparse.Namespace):
     ams = hover_ams(plant, None, channels)
     B = effectiveness_matrix(plant, None, channels)
     tilt_text = ("the file's " if args.tilt_deg is None else "") + tilts_text(plant)
-    print(f"plant {plant_label(plant)}, {tilt_text}: {ams.n_facets} facets, volume {ams.volume:.6g}")
-    print("B per unit omega_max^2 (rows: " + ", ".join(channels) + "):")
-    print(np.array2string(B * plant.omega_max_rad_s**2, precision=5, suppress_small=True, max_line_width=160))
-    _print_extent_and_acai(ams, channels, "hover", " (n_z as deviation from 1; rad/s^2)")
+    lines = [f"plant {plant_label(plant)}, {tilt_text}: {ams.n_facets} facets, volume {ams.volume:.6g}",
+             "B per unit omega_max^2 (rows: " + ", ".join(channels) + "):",
+             np.array2string(B * plant.omega_max_rad_s**2, precision=5, suppress_small=True, max_line_width=160),
+             *_extent_and_acai_lines(ams, channels, "hover", " (n_z as deviation from 1; rad/s^2)")]
     description = (f"{plant.name} hover AMS ({tilt_text}): channels ({', '.join(channels)}) per rotor input u = omega^2 in "
                    f"[omega_min^2, omega_max^2] rad^2/s^2, origin at hover; made by alloc ams")
     record = {"description": description} | ams.to_dict() | {
         "channels": list(channels), "plant": plant_record(plant),
         "units": units_field(channels, u=ROTOR_INPUT_UNIT, note="B maps u to the channels; origin and every moment absolute")}
-    return ams, tuple(channels), f"plant {plant_label(plant)} at hover", record
+    return ams, tuple(channels), f"plant {plant_label(plant)} at hover", record, lines
 
 
-def _figure(args: argparse.Namespace, ams, channels, label: str, writer) -> None:
-    from .. import plots
+def _reaches(args: argparse.Namespace, ams, channels) -> tuple[dict[tuple[int, int], list], list[str]]:
+    """The demands each of ``--allocators`` meets in every channel-pair section, and one printed line per allocator and pair."""
     from ..allocation.plane_reach import plane_reach
     from ..allocation.scaling import inputs_per_unit
     from ..geometry.sections import plane_section
@@ -170,9 +159,6 @@ def _figure(args: argparse.Namespace, ams, channels, label: str, writer) -> None
             pad = 0.04 * float(np.max(np.abs(poly)))
             extent = (poly[:, 0].min() - pad, poly[:, 0].max() + pad, poly[:, 1].min() - pad, poly[:, 1].max() + pad)
             reaches[(i, j)] = [plane_reach(unit_ams, (i, j), extent, method=m, n=args.grid) for m in args.allocators]
-    plots.plot_ams(ams, writer.path(args.figure.name), channels=channels, reaches=reaches,
-                   title=f"attainable moment set of {label} (k = {ams.k}, m = {ams.m})")
-    for (i, j), rows in reaches.items():
-        for r in rows:
-            print(f"{r.method} meets {100 * r.met_fraction:.1f} % of the {channels[i]}–{channels[j]} section "
-                  f"({args.grid} x {args.grid} grid)")
+    lines = [f"{r.method} meets {100 * r.met_fraction:.1f} % of the {channels[i]}–{channels[j]} section ({args.grid} x {args.grid} grid)"
+             for (i, j), rows in reaches.items() for r in rows]
+    return reaches, lines

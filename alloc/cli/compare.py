@@ -3,32 +3,15 @@
 from __future__ import annotations
 
 import argparse
-import csv
 import hashlib
-import io
 from pathlib import Path
 
 from ..errors import AllocError
-from ._common import (
-    DEFAULT_CHANNELS,
-    input_record,
-    load_set_arg,
-    option_arg,
-    options_record,
-    output_args,
-    parse_options,
-    positive_int,
-    refuse_channels_with_set,
-    report_json,
-    seed_int,
-    set_file_field,
-    set_from_args,
-    set_source_args,
-    set_units,
-    table_text,
-    units_field,
-    written_lines,
-)
+from ._args import DEFAULT_CHANNELS, option_arg, options_record, output_args, parse_options, positive_int, seed_int, set_source_args
+from ._emit import ArraysFile, CsvFile, Figure, JsonFile, Report, emit
+from ._formatting import table_text
+from ._sets import input_record, set_from_args, set_units
+from ._units import units_field
 
 __all__ = ["FIGURES", "add_parser", "run"]
 
@@ -91,15 +74,13 @@ def run(args: argparse.Namespace) -> int:
     from ..runtime.files import AtomicWriter
 
     specs = lineup(args)  # refusals of the line-up before any work
+    ams, source = set_from_args(args)
     if args.set is not None:
-        ams, path = load_set_arg(args.set)
-        refuse_channels_with_set(args, ams, path)
-        source, channels = f"set {path.name}", _file_channels(path, ams.k)
-        units = set_units(args)
+        channels = None if ams.channels is None else list(ams.channels)
+        units = set_units(args, ams)
     else:
         from ..allocation.scaling import inputs_per_unit
 
-        ams, source = set_from_args(args)
         channels = list(args.channels if args.channels is not None else DEFAULT_CHANNELS)
         # Rotor inputs u = ω² reach 4e5 with B ~ 1e-5: weighted least squares (like QCAT's wls_alloc) is not
         # scale-invariant, so compare in u / u_max (the same set of moments; rotor8's units).
@@ -110,41 +91,26 @@ def run(args: argparse.Namespace) -> int:
     result = compare_allocators(ams, methods=specs, n_demands=args.demands, seed=args.seed, n_directions=args.directions)
     settings = {"allocators": {s.label: {"method": s.method, "options": options_record(s.options)} for s in specs},
                 "spec_file": _spec_record(args.spec)}
-    with writer:  # commits on success, removes the staged files on any error
-        writer.discard(*FIGURES)  # those not written below
-        writer.write_text("compare.json", report_json(result.to_dict() | {"set": source, "input": input_record(args),
-                                                                        "channels": channels, "units": units,
-                                                                        "settings": settings}))
-        buf = io.StringIO()
-        csv.writer(buf, lineterminator="\n").writerows(
-            [[repr(v) if isinstance(v, float) else v for v in row] for row in result.to_csv_rows()])
-        writer.write_text("compare.csv", buf.getvalue())
-        with open(writer.path("compare.npz"), "wb") as fh:
-            result.to_npz(fh)
-        if not args.no_figures:
-            from .. import plots
+    data = result.to_dict() | {"set": source, "input": input_record(args), "channels": channels, "units": units, "settings": settings}
 
-            plots.plot_compare(result, ams, writer.path("compare.png"), channels=channels, title=f"allocators on {source}")
-    if not args.quiet:
+    def figure(path) -> None:
+        from .. import plots
+
+        plots.plot_compare(result, ams, path, channels=channels, title=f"allocators on {source}")
+
+    def console() -> list[str]:
         rows = []
         for r in result.to_csv_rows()[1:]:
             label, _, ratio, exact, se, _, _, in_max, _, out_mean, _, _, viol, sec = r
             rows.append([str(label), f"{100 * ratio:.2f} %", "exact" if exact else f"± {100 * se:.2f} %", f"{in_max:.2e}",
                          f"{out_mean:.3g}", str(viol), f"{1e6 * sec:.2f}"])
-        print(f"{source}: k = {ams.k}, m = {ams.m}, {result.n_demands:,} demands inside and outside the AMS, seed {result.seed}")
-        print(table_text(rows, ["allocator", "coverage", "coverage error", "max error inside", "mean error outside",
-                                "limit violations", "µs/demand"]))
-        for line in written_lines(writer):
-            print(line)
-    return 0
+        return [f"{source}: k = {ams.k}, m = {ams.m}, {result.n_demands:,} demands inside and outside the AMS, seed {result.seed}",
+                table_text(rows, ["allocator", "coverage", "coverage error", "max error inside", "mean error outside",
+                                  "limit violations", "µs/demand"])]
 
-
-def _file_channels(path: Path, k: int) -> list[str] | None:
-    """The channel names a set file gives (its ``channels`` list of k strings), else None."""
-    names = set_file_field(path, "channels")
-    if isinstance(names, list) and len(names) == k and all(isinstance(c, str) for c in names):
-        return names
-    return None
+    report = Report(files=[JsonFile("compare.json", data), CsvFile("compare.csv", result.to_csv_rows()),
+                           ArraysFile("compare.npz", result.to_npz), Figure("compare.png", figure)], lines=console, replaces=FIGURES)
+    return emit(report, writer, quiet=args.quiet, figures=not args.no_figures)
 
 
 def lineup(args: argparse.Namespace) -> list:

@@ -3,30 +3,15 @@
 from __future__ import annotations
 
 import argparse
-import csv
 import dataclasses
-import io
 from functools import partial
 
-from ._common import (
-    REPORT_UNITS_NOTE,
-    executor_args,
-    load_plant_arg,
-    output_args,
-    plant_arg,
-    plant_label,
-    plant_record,
-    report_json,
-    requirements_arg,
-    requirements_from_args,
-    requirements_si,
-    stage,
-    sweep_executor,
-    table_text,
-    tilts_text,
-    units_field,
-    written_lines,
-)
+from ._args import executor_args, output_args, plant_arg, requirements_arg
+from ._emit import CsvFile, Figure, JsonFile, Report, emit
+from ._execution import stage, sweep_executor
+from ._formatting import table_text
+from ._plants import load_plant_arg, plant_label, plant_record, requirements_from_args, requirements_si, tilts_text
+from ._units import REPORT_UNITS_NOTE, units_field
 
 __all__ = ["FIGURES", "add_parser", "run"]
 
@@ -73,7 +58,6 @@ def run(args: argparse.Namespace) -> int:
     """
     from ..controllability.failures import analyse_failures, failure_combinations
     from ..controllability.rms import analyse
-    from ..controllability.verdicts import verdict_word
     from ..runtime.files import AtomicWriter
 
     plant, aero = load_plant_arg(args)
@@ -87,45 +71,46 @@ def run(args: argparse.Namespace) -> int:
             nominal_rms = dataclasses.replace(nominal_rms, skip_directional=True)
         analysis = analyse_failures(plant, req, order=args.order, rms=nominal_rms, map=partial(ex.map, progress=done.update),
                                     directional=not args.no_directional)
-    nominal, cases, rows = analysis.nominal, analysis.cases, analysis.rows()
-    with writer:  # commits on success, removes the staged files on any error
-        writer.discard(*FIGURES)  # those not written below
-        note = REPORT_UNITS_NOTE + ("; hover_violation and acai are distances in the space of these channels "
-                                    "(unscaled, so in their mixed units)")
-        writer.write_text("failures.json", report_json(analysis.to_dict() | {
-            "plant": plant_record(plant, aero), "requirements": requirements_si(nominal.requirements),
-            "units": units_field(nominal.channels, note=note)}))
-        buf = io.StringIO()
-        csv.writer(buf, lineterminator="\n").writerows(analysis.csv_rows())
-        writer.write_text("failures.csv", buf.getvalue())
-        if not args.no_figures:
-            from .. import plots
+    nominal, rows = analysis.nominal, analysis.rows()
+    note = REPORT_UNITS_NOTE + ("; hover_violation and acai are distances in the space of these channels "
+                                "(unscaled, so in their mixed units)")
+    data = analysis.to_dict() | {"plant": plant_record(plant, aero), "requirements": requirements_si(nominal.requirements),
+                                 "units": units_field(nominal.channels, note=note)}
 
-            plots.plot_failure_cases(rows, writer.path("failures.png"),
-                                     title=f"{plant_label(plant)}: rotor failures against the RMS ({', '.join(nominal.channels)}), worst first")
-    if not args.quiet:
-        table = [[r["case"], "yes" if r["hover_possible"] else f"LOST by {r['hover_distance']:.3g}",
-                  verdict_word(r["controllable"]), f"{r['required_scale']:.3f}", f"{r['disturbance_scale']:.3f}",
-                  _directional_cell(r), verdict_word(r["grid_controllable"]), f"{r['acai']:+.4g}",
-                  f"{r['mean_margin']:.3f}" if r["hover_possible"] else "-", f"{r['min_margin']:.3f}" if r["hover_possible"] else "-",
-                  f"{r['failure_percent']:.2f} %"] for r in rows]
-        print(f"plant {plant_label(plant)}, {tilts_text(plant)}; {aero.describe()}")
-        print(f"plant {plant.name}, {len(cases)} failure cases (order {args.order}), {nominal.n_directions:,} directions, "
-              f"channels {', '.join(nominal.channels)}")
-        print(table_text(table, ["case", "hover", "controllable (exact)", "required scale", "disturbance scale",
-                                 "directional: min m (certified)", "grid eq. 31", "ACAI",
-                                 "mean(m) grid", "min(m) grid", "failure grid"]))
-        print("controllable (exact): required scale >= 1, every disturbance with every maneuver inside the failed AMS "
-              "(exact for the disturbance points); directional: eq. 31 along every direction, the certified interval on "
-              "min m; grid eq. 31 and the grid columns: the paper's eq. 32 on the query directions (sampled; failure: share of the "
-              "scaled-sphere directions); LOST by: the "
-              "Euclidean distance from hover to the failed AMS (= -ACAI; failures.json keeps the facet excess as hover_violation)")
-        reasons = sorted({r["verdict_reason"] for r in rows if r["verdict_reason"]})
-        for reason in reasons:
-            print(f"undecided: {reason}")
-        for line in written_lines(writer):
-            print(line)
-    return 0
+    def cases_figure(path) -> None:
+        from .. import plots
+
+        plots.plot_failure_cases(rows, path,
+                                 title=f"{plant_label(plant)}: rotor failures against the RMS ({', '.join(nominal.channels)}), worst first")
+
+    report = Report(files=[JsonFile("failures.json", data), CsvFile("failures.csv", analysis.csv_rows()),
+                           Figure("failures.png", cases_figure)],
+                    lines=lambda: _console(plant, aero, analysis, rows, args.order), replaces=FIGURES)
+    return emit(report, writer, quiet=args.quiet, figures=not args.no_figures)
+
+
+def _console(plant, aero, analysis, rows: list[dict], order: int) -> list[str]:
+    """The set-up, the table of cases (``rows``, worst first), what each column means and why any verdict is undecided."""
+    from ..controllability.verdicts import verdict_word
+
+    nominal = analysis.nominal
+    table = [[r["case"], "yes" if r["hover_possible"] else f"LOST by {r['hover_distance']:.3g}",
+              verdict_word(r["controllable"]), f"{r['required_scale']:.3f}", f"{r['disturbance_scale']:.3f}",
+              _directional_cell(r), verdict_word(r["grid_controllable"]), f"{r['acai']:+.4g}",
+              f"{r['mean_margin']:.3f}" if r["hover_possible"] else "-", f"{r['min_margin']:.3f}" if r["hover_possible"] else "-",
+              f"{r['failure_percent']:.2f} %"] for r in rows]
+    lines = [f"plant {plant_label(plant)}, {tilts_text(plant)}; {aero.describe()}",
+             f"plant {plant.name}, {len(analysis.cases)} failure cases (order {order}), {nominal.n_directions:,} directions, "
+             f"channels {', '.join(nominal.channels)}",
+             table_text(table, ["case", "hover", "controllable (exact)", "required scale", "disturbance scale",
+                                "directional: min m (certified)", "grid eq. 31", "ACAI",
+                                "mean(m) grid", "min(m) grid", "failure grid"]),
+             "controllable (exact): required scale >= 1, every disturbance with every maneuver inside the failed AMS "
+             "(exact for the disturbance points); directional: eq. 31 along every direction, the certified interval on "
+             "min m; grid eq. 31 and the grid columns: the paper's eq. 32 on the query directions (sampled; failure: share of the "
+             "scaled-sphere directions); LOST by: the "
+             "Euclidean distance from hover to the failed AMS (= -ACAI; failures.json keeps the facet excess as hover_violation)"]
+    return lines + [f"undecided: {reason}" for reason in sorted({r["verdict_reason"] for r in rows if r["verdict_reason"]})]
 
 
 def _directional_cell(row: dict) -> str:

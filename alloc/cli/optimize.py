@@ -13,32 +13,15 @@ from ..design.requirement_set import (
     COST_VERTICES,
     RMS_SOURCES,
 )
-from ._common import (
-    REPORT_UNITS_NOTE,
-    above_one,
-    builtin_name,
-    executor_args,
-    load_plant_arg,
-    output_args,
-    plant_arg,
-    plant_label,
-    plant_record,
-    report_json,
-    requirements_arg,
-    requirements_from_args,
-    requirements_si,
-    seed_int,
-    stage,
-    sweep_executor,
-    table_text,
-    tilts_text,
-    units_field,
-    written_lines,
-)
+from ._args import above_one, executor_args, output_args, plant_arg, requirements_arg, seed_int
+from ._emit import Figure, JsonFile, Report, TextFile, emit
+from ._execution import stage, sweep_executor
+from ._formatting import table_text
+from ._plants import builtin_name, load_plant_arg, plant_label, plant_record, requirements_from_args, requirements_si, tilts_text
+from ._units import REPORT_UNITS_NOTE, units_field
 
 if TYPE_CHECKING:
     from ..design import DesignProblem, DesignStudy
-    from ..runtime.files import AtomicWriter
 
 __all__ = ["DESIGN_NAMES", "FIGURES", "add_parser", "design_files", "report_text", "run", "search_text"]
 
@@ -99,7 +82,6 @@ def run(args: argparse.Namespace) -> int:
         (the report is written and says why); bad input raises
         :class:`~alloc.errors.AllocError`, which :func:`alloc.cli.main` turns into status 2.
     """
-    import sys
     import time
 
     from .. import design
@@ -135,28 +117,19 @@ def run(args: argparse.Namespace) -> int:
     seconds = {"rms": rms_seconds} | study.seconds
     data = study.to_dict() | {"plant": plant_record(plant, aero), "seconds": seconds, "requirements": requirements_si(req),
                               "units": units_field(problem.channels, note=REPORT_UNITS_NOTE)}
-    with writer:  # commits on success, removes the staged files on any error
-        writer.discard(*FIGURES)  # an earlier run's figures must not sit beside this run's report
-        files = design_files(plant, study, args)
-        writer.discard(*(f"design_{name}.toml" for name in DESIGN_NAMES if f"design_{name}.toml" not in files))
-        for name, text in files.items():
-            writer.write_text(name, text)
-        writer.write_text("optimize.json", report_json(data))
-        if not args.no_figures:
-            _figures(problem, study, writer, args)
-    if not args.quiet:
-        print(f"plant {plant_label(plant)}, initial {tilts_text(plant)}; {aero.describe()}")
-        print(report_text(study))
-        for name, v in study.verdicts.items():
-            print(f"verdicts of {name}: {verdicts_text(v)}")
-        print(search_text(study))
-        print("seconds: " + ", ".join(f"{k} {v:.4g}" for k, v in seconds.items()))
-        print("\n".join(written_lines(writer)))
-    if not study.feasible:
-        for name, reason in study.infeasible.items():
-            print(f"alloc optimize: {name}: {reason}", file=sys.stderr)
-        return 1
-    return 0
+    files = design_files(plant, study, args)
+
+    def console() -> list[str]:
+        return [f"plant {plant_label(plant)}, initial {tilts_text(plant)}; {aero.describe()}", report_text(study),
+                *(f"verdicts of {name}: {verdicts_text(v)}" for name, v in study.verdicts.items()), search_text(study),
+                "seconds: " + ", ".join(f"{k} {v:.4g}" for k, v in seconds.items())]
+
+    report = Report(files=[*(TextFile(name, text) for name, text in files.items()), JsonFile("optimize.json", data),
+                           *_figures(problem, study)],
+                    lines=console, replaces=FIGURES + tuple(f"design_{name}.toml" for name in DESIGN_NAMES),
+                    warnings=[f"alloc optimize: {name}: {reason}" for name, reason in study.infeasible.items()] if not study.feasible else (),
+                    status=0 if study.feasible else 1)
+    return emit(report, writer, quiet=args.quiet, figures=not args.no_figures)
 
 
 def design_files(plant, study: DesignStudy, args: argparse.Namespace) -> dict[str, str]:
@@ -182,7 +155,7 @@ def design_files(plant, study: DesignStudy, args: argparse.Namespace) -> dict[st
     return out
 
 
-def _figures(problem: DesignProblem, study: DesignStudy, writer: AtomicWriter, args: argparse.Namespace) -> None:
+def _figures(problem: DesignProblem, study: DesignStudy) -> list[Figure]:
     """The sweep (fig. 11), the sections (figs. 12, 14, 15) and the margin-factor CDF (fig. 13)."""
     from .. import plots
     from ..design import INFEASIBLE_COST, describe_objective, design_sections
@@ -198,19 +171,26 @@ def _figures(problem: DesignProblem, study: DesignStudy, writer: AtomicWriter, a
     values = -study.sweep_cost if by_scale else np.where(study.sweep_cost >= INFEASIBLE_COST, np.nan, study.sweep_cost)
     cond_label = "cond(S B)" if problem.condition_definition == "scaled" else "cond(B thrust/moment)"
     label = describe_objective(problem).objective
-    plots.plot_design_sweep(study.sweep_deg, values, study.sweep_condition, problem.condition_limit, marks,
-                            writer.path("optimize_sweep.png"),
-                            title=f"{plant_label(plant)}: objective and constraint against the single tilt angle",
-                            **({"value_label": "required scale s (exact, maximised)", "value_symbol": "s", "log": False}
-                               if by_scale else {"value_label": label}), condition_label=cond_label)
     src = "projection of the 4-D RMS" if problem.rms_source == "projection" else "3-channel RMS"
     verdict_lines = "".join(f"\n{name}: {verdicts_text(v)}" for name, v in study.verdicts.items())
-    plots.plot_design_sections(design_sections(problem, designs), writer.path("optimize_sets.png"),
-                               title=f"{plant_label(plant)}: RMS ({src}) and the AMS of each design ({', '.join(problem.channels)})"
-                               + verdict_lines)
-    plots.plot_margin_cdf({name: problem.margin_factors(t) for name, t in designs.items()}, writer.path("optimize_cdf.png"),
-                          title=f"{plant_label(plant)}: margin factors of all {problem.directions.shape[0]:,} RMS vertices"
-                          + verdict_lines)
+
+    def sweep(path) -> None:
+        plots.plot_design_sweep(study.sweep_deg, values, study.sweep_condition, problem.condition_limit, marks, path,
+                                title=f"{plant_label(plant)}: objective and constraint against the single tilt angle",
+                                **({"value_label": "required scale s (exact, maximised)", "value_symbol": "s", "log": False}
+                                   if by_scale else {"value_label": label}), condition_label=cond_label)
+
+    def sections(path) -> None:
+        plots.plot_design_sections(design_sections(problem, designs), path,
+                                   title=f"{plant_label(plant)}: RMS ({src}) and the AMS of each design ({', '.join(problem.channels)})"
+                                   + verdict_lines)
+
+    def cdf(path) -> None:
+        plots.plot_margin_cdf({name: problem.margin_factors(t) for name, t in designs.items()}, path,
+                              title=f"{plant_label(plant)}: margin factors of all {problem.directions.shape[0]:,} RMS vertices"
+                              + verdict_lines)
+
+    return [Figure("optimize_sweep.png", sweep), Figure("optimize_sets.png", sections), Figure("optimize_cdf.png", cdf)]
 
 
 def search_text(study: DesignStudy) -> str:

@@ -3,31 +3,15 @@
 from __future__ import annotations
 
 import argparse
-import csv
 import dataclasses
-import io
 from functools import partial
 
-from ._common import (
-    REPORT_UNITS_NOTE,
-    executor_args,
-    load_plant_arg,
-    metrics_row,
-    output_args,
-    plant_arg,
-    plant_label,
-    plant_record,
-    report_json,
-    requirements_arg,
-    requirements_from_args,
-    requirements_si,
-    stage,
-    sweep_executor,
-    table_text,
-    tilts_text,
-    units_field,
-    written_lines,
-)
+from ._args import executor_args, output_args, plant_arg, requirements_arg
+from ._emit import ArraysFile, CsvFile, Figure, JsonFile, Report, TextFile, emit
+from ._execution import stage, sweep_executor
+from ._formatting import metrics_row, table_text
+from ._plants import load_plant_arg, plant_label, plant_record, requirements_from_args, requirements_si, tilts_text
+from ._units import REPORT_UNITS_NOTE, units_field
 
 __all__ = ["FIGURES", "add_parser", "run"]
 
@@ -81,9 +65,7 @@ def run(args: argparse.Namespace) -> int:
         0 on success; bad input raises :class:`~alloc.errors.AllocError`, which
         :func:`alloc.cli.main` turns into status 2.
     """
-    from ..controllability import analyse, plane_sections, resolution_study, study_levels
-    from ..controllability.paper import PAPER_TABLE_ATTITUDE, PAPER_TABLE_DIRECTIONS
-    from ..controllability.verdicts import verdict_word
+    from ..controllability import analyse, plane_sections
     from ..errors import InputError
     from ..runtime.files import AtomicWriter
 
@@ -93,92 +75,93 @@ def run(args: argparse.Namespace) -> int:
     plant, aero = load_plant_arg(args)
     req = requirements_from_args(args)
     writer = AtomicWriter(args.out)
-    header = ["resolution", "directions", "mean(m) grid", "min(m) grid", "failure grid"]
-    with writer:  # commits on success, removes the staged files on any error
-        if args.study is not None:
-            levels = study_levels(req, args.study)
-            with sweep_executor(args.executor, None, args.scheduler) as ex, \
-                    stage(f"{args.study} study rows", len(levels), unit="row", quiet=args.quiet) as rows_done:
-                study = resolution_study(plant, req, args.study, map=partial(ex.map, progress=rows_done.update))
-            rows_res = study.rows
-            table = PAPER_TABLE_DIRECTIONS if args.study == "directions" else PAPER_TABLE_ATTITUDE
-            paper = {(" x ".join(map(str, c)) if args.study == "directions" else f"{c} x {c}"): (mean, mn, fail) for c, mean, mn, fail in table}
-            rows = []
-            for (label, res), d in zip(rows_res, study.directional_verdicts()):
-                ref = paper.get(label) if len(req.channels) == 4 else None
-                paper_text = "-" if ref is None else f"{ref[0]:.3f} / {ref[1]:.3f} / {ref[2]:.2f} %"
-                cert = d.word if d.numbers["lower"] is None else f"{d.word} [{d.numbers['lower']:.4f}, {d.numbers['upper']:.4f}]"
-                rows.append(metrics_row(label, res) + [f"{res.worst_direction.margin:.3f}", f"{res.exact.required_scale:.3f}", paper_text,
-                                                       verdict_word(res.grid_controllable), cert, verdict_word(res.controllable)])
-            full_header = header + ["searched worst m", "required scale (exact)", "paper (its vehicle): mean / min / failure",
-                                    "grid_controllable", "directional_controllable: min m (certified)", "controllable"]
-            md = "| " + " | ".join(full_header) + " |\n|" + "---|" * len(full_header) + "\n"
-            md += "".join("| " + " | ".join(r) + " |\n" for r in rows)
-            buf = io.StringIO()
-            csv.writer(buf, lineterminator="\n").writerows(study.csv_rows())
-            writer.write_text(f"rms_study_{args.study}.md", md)
-            writer.write_text(f"rms_study_{args.study}.csv", buf.getvalue())
-            writer.write_text(f"rms_study_{args.study}.json", report_json(
-                study.to_dict() | {"plant": plant_record(plant, aero), "requirements": requirements_si(study.requirements),
-                                   "units": units_field(req.channels, note=REPORT_UNITS_NOTE)}))
-            writer.commit()
-            if not args.quiet:
-                print(f"plant {plant_label(plant)}, {args.study} study, {tilts_text(plant)}, channels {', '.join(req.channels)}")
-                print(aero.describe())
-                print(table_text(rows, full_header))
-                for line in written_lines(writer):
-                    print(line)
-            return 0
+    if args.study is not None:
+        return emit(_study_report(args, plant, aero, req), writer, quiet=args.quiet, figures=not args.no_figures)
 
-        res = analyse(plant, req)
-        if args.no_directional:
-            res = dataclasses.replace(res, skip_directional=True)
-        failed_trims = res.failed_trims()
-        refined = None
-        if args.refine:
-            from ..controllability.refinement import refine_disturbance
+    res = analyse(plant, req)
+    if args.no_directional:
+        res = dataclasses.replace(res, skip_directional=True)
+    refined = None
+    if args.refine:
+        from ..controllability.refinement import refine_disturbance
 
-            refined = refine_disturbance(plant, req, ams=res.ams)
-        writer.discard(*FIGURES)  # those not written below
-        extra = {} if refined is None else {"refinement": refined.to_dict()}
-        writer.write_text("rms.json", report_json(
-            res.to_dict() | extra | {"plant": plant_record(plant, aero), "requirements": requirements_si(res.requirements),
-                                     "units": units_field(res.channels, note=REPORT_UNITS_NOTE)}))
-        with open(writer.path("rms.npz"), "wb") as fh:
-            res.to_npz(fh)
-        if not args.no_figures:
-            from .. import plots
+        refined = refine_disturbance(plant, req, ams=res.ams)
+    extra = {} if refined is None else {"refinement": refined.to_dict()}
+    data = res.to_dict() | extra | {"plant": plant_record(plant, aero), "requirements": requirements_si(res.requirements),
+                                    "units": units_field(res.channels, note=REPORT_UNITS_NOTE)}
 
-            plots.plot_rms_cross_sections(
-                plane_sections(res),
-                writer.path("rms_sets.png"),
-                title=f"{plant_label(plant)}: RMS (disturbance + maneuver) and AMS in the channel-pair planes\n"
-                f"{verdict_text(res)}",
-                channels=res.channels,
-                binding_point=binding_point(res),
-                worst_point=res.worst_direction.a_required * res.worst_direction.direction,
-            )
-    if not args.quiet:
-        print(f"plant {plant_label(plant)}, {tilts_text(plant)}, channels {', '.join(res.channels)}, {res.n_directions:,} {res.direction_kind} directions, "
-              f"{res.disturbance.points.shape[0]:,} disturbance points, {len(failed_trims)} failed trims")
-        print(aero.describe())
-        print(table_text([metrics_row(" x ".join(map(str, req.beta_counts)) if res.direction_kind == "grid" else "uniform", res)], header))
-        for line in verdict_lines(res):
-            print(line)
-        if refined is not None:
-            first = refined.steps[0]
-            print(f"refined samples (around the binding cases; sampled, upper bounds for the continuous envelope): "
-                  f"required_scale {first.required_scale:.6f} -> {refined.required_scale:.6f}, disturbance_scale "
-                  f"{first.disturbance_scale:.6f} -> {refined.disturbance_scale:.6f} in {len(refined.steps) - 1} steps, "
-                  f"{refined.points.shape[0]:,} points, {refined.stop_reason}"
-                  + (f"; {refined.n_failed_trims} trims failed" if refined.n_failed_trims else ""))
-            for i, step in enumerate(refined.steps):
-                print(f"  step {i}: {step.n_points:,} points, required_scale {step.required_scale:.9f}, "
-                      f"disturbance_scale {step.disturbance_scale:.9f}")
-        print(f"{sum(res.seconds.values()):.3f} s (analysis; the exact check and the search are timed in bench/)")
-        for line in written_lines(writer):
-            print(line)
-    return 0
+    def sets_figure(path) -> None:
+        from .. import plots
+
+        plots.plot_rms_cross_sections(
+            plane_sections(res),
+            path,
+            title=f"{plant_label(plant)}: RMS (disturbance + maneuver) and AMS in the channel-pair planes\n"
+            f"{verdict_text(res)}",
+            channels=res.channels,
+            binding_point=binding_point(res),
+            worst_point=res.worst_direction.a_required * res.worst_direction.direction,
+        )
+
+    report = Report(files=[JsonFile("rms.json", data), ArraysFile("rms.npz", res.to_npz), Figure("rms_sets.png", sets_figure)],
+                    lines=lambda: _analysis_lines(plant, aero, req, res, refined), replaces=FIGURES)
+    return emit(report, writer, quiet=args.quiet, figures=not args.no_figures)
+
+
+#: The grid-metric columns of the printed tables.
+_HEADER = ["resolution", "directions", "mean(m) grid", "min(m) grid", "failure grid"]
+
+
+def _study_report(args: argparse.Namespace, plant, aero, req) -> Report:
+    """The resolution study of ``--study``: its table (Markdown and console), CSV and JSON."""
+    from ..controllability import resolution_study, study_levels
+    from ..controllability.paper import PAPER_TABLE_ATTITUDE, PAPER_TABLE_DIRECTIONS
+    from ..controllability.verdicts import verdict_word
+
+    levels = study_levels(req, args.study)
+    with sweep_executor(args.executor, None, args.scheduler) as ex, \
+            stage(f"{args.study} study rows", len(levels), unit="row", quiet=args.quiet) as rows_done:
+        study = resolution_study(plant, req, args.study, map=partial(ex.map, progress=rows_done.update))
+    table = PAPER_TABLE_DIRECTIONS if args.study == "directions" else PAPER_TABLE_ATTITUDE
+    paper = {(" x ".join(map(str, c)) if args.study == "directions" else f"{c} x {c}"): (mean, mn, fail) for c, mean, mn, fail in table}
+    rows = []
+    for (label, res), d in zip(study.rows, study.directional_verdicts()):
+        ref = paper.get(label) if len(req.channels) == 4 else None
+        paper_text = "-" if ref is None else f"{ref[0]:.3f} / {ref[1]:.3f} / {ref[2]:.2f} %"
+        cert = d.word if d.numbers["lower"] is None else f"{d.word} [{d.numbers['lower']:.4f}, {d.numbers['upper']:.4f}]"
+        rows.append(metrics_row(label, res) + [f"{res.worst_direction.margin:.3f}", f"{res.exact.required_scale:.3f}", paper_text,
+                                               verdict_word(res.grid_controllable), cert, verdict_word(res.controllable)])
+    full_header = _HEADER + ["searched worst m", "required scale (exact)", "paper (its vehicle): mean / min / failure",
+                             "grid_controllable", "directional_controllable: min m (certified)", "controllable"]
+    md = "| " + " | ".join(full_header) + " |\n|" + "---|" * len(full_header) + "\n"
+    md += "".join("| " + " | ".join(r) + " |\n" for r in rows)
+    data = study.to_dict() | {"plant": plant_record(plant, aero), "requirements": requirements_si(study.requirements),
+                              "units": units_field(req.channels, note=REPORT_UNITS_NOTE)}
+    lines = [f"plant {plant_label(plant)}, {args.study} study, {tilts_text(plant)}, channels {', '.join(req.channels)}",
+             aero.describe(), table_text(rows, full_header)]
+    return Report(files=[TextFile(f"rms_study_{args.study}.md", md), CsvFile(f"rms_study_{args.study}.csv", study.csv_rows()),
+                         JsonFile(f"rms_study_{args.study}.json", data)], lines=lines)
+
+
+def _analysis_lines(plant, aero, req, res, refined) -> list[str]:
+    """The printed summary of one analysis: the set-up, the grid metrics, the verdicts, the refinement, the time."""
+    lines = [f"plant {plant_label(plant)}, {tilts_text(plant)}, channels {', '.join(res.channels)}, {res.n_directions:,} "
+             f"{res.direction_kind} directions, {res.disturbance.points.shape[0]:,} disturbance points, "
+             f"{len(res.failed_trims())} failed trims",
+             aero.describe(),
+             table_text([metrics_row(" x ".join(map(str, req.beta_counts)) if res.direction_kind == "grid" else "uniform", res)], _HEADER)]
+    lines += verdict_lines(res)
+    if refined is not None:
+        first = refined.steps[0]
+        lines.append(f"refined samples (around the binding cases; sampled, upper bounds for the continuous envelope): "
+                     f"required_scale {first.required_scale:.6f} -> {refined.required_scale:.6f}, disturbance_scale "
+                     f"{first.disturbance_scale:.6f} -> {refined.disturbance_scale:.6f} in {len(refined.steps) - 1} steps, "
+                     f"{refined.points.shape[0]:,} points, {refined.stop_reason}"
+                     + (f"; {refined.n_failed_trims} trims failed" if refined.n_failed_trims else ""))
+        lines += [f"  step {i}: {step.n_points:,} points, required_scale {step.required_scale:.9f}, "
+                  f"disturbance_scale {step.disturbance_scale:.9f}" for i, step in enumerate(refined.steps)]
+    lines.append(f"{sum(res.seconds.values()):.3f} s (analysis; the exact check and the search are timed in bench/)")
+    return lines
 
 
 def verdict_text(res) -> str:

@@ -6,7 +6,9 @@ import argparse
 from pathlib import Path
 
 from ..rays import ALL_METHODS, AUTO_METHOD
-from ._common import check_rows_output, load_set_arg, provenance, rows_output, set_record
+from ._emit import emit, rows_format, rows_report
+from ._provenance import provenance
+from ._sets import load_set_arg, set_record
 
 __all__ = ["CONVENTION", "add_parser", "run"]
 
@@ -43,12 +45,12 @@ def run(args: argparse.Namespace) -> int:
     from ..rays import resolve_method, solve_rays
     from ..runtime.files import load_rows
 
-    check_rows_output(args.out, "csv")  # a bad --out is refused before any work
+    rows_format(args.out, "csv")  # a bad --out is refused before any work
     ams, path = load_set_arg(args.set)
     d = load_rows(args.directions, what="directions", key="directions")
     res = solve_rays(ams, d, method=args.method)
     method = resolve_method(ams, args.method)
-    rows_output(args.out, {"scale": res.scale, "status": res.status}, "csv",
-                extra={"set": str(args.set), "set_file": set_record(args.set, path), "method": method, "convention": CONVENTION,
-                       "provenance": provenance()})
-    return 0
+    report, writer = rows_report(args.out, {"scale": res.scale, "status": res.status}, "csv",
+                                 extra={"set": str(args.set), "set_file": set_record(args.set, path), "method": method,
+                                        "convention": CONVENTION, "provenance": provenance()})
+    return emit(report, writer)

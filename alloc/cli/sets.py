@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import json
 
+from ._emit import Report, emit
+
 __all__ = ["add_parser", "run"]
 
 
@@ -36,12 +38,13 @@ def run(args: argparse.Namespace) -> int:
     )
     from ..runtime.files import read_toml
 
+    lines = []
     for name in builtin_sets():
         path = builtin_set_path(name)
         data = json.loads(path.read_text(encoding="utf-8"))
-        print(f"{name}: {data.get('description', '')}\n    {path}")
+        lines.append(f"{name}: {data.get('description', '')}\n    {path}")
     for name in builtin_plants():
         path = plant_path(name)
         data = read_toml(path, "plant")
-        print(f"plant {name}: {data.get('description', '')}\n    {path}")
-    return 0
+        lines.append(f"plant {name}: {data.get('description', '')}\n    {path}")
+    return emit(Report(lines=lines), None)

@@ -3,29 +3,15 @@
 from __future__ import annotations
 
 import argparse
-import csv
-import io
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import AllocError
-from ._common import (
-    DEFAULT_CHANNELS,
-    finite_float,
-    input_record,
-    option_arg,
-    output_args,
-    parse_options,
-    report_json,
-    set_file_field,
-    set_from_args,
-    set_path,
-    set_source_args,
-    set_units,
-    units_field,
-    written_lines,
-)
+from ._args import DEFAULT_CHANNELS, finite_float, option_arg, output_args, parse_options, set_source_args
+from ._emit import ArraysFile, CsvFile, Figure, JsonFile, Report, emit
+from ._sets import channel_names, input_record, set_from_args, set_units
+from ._units import units_field
 
 __all__ = ["FIGURES", "add_parser", "parse_options", "run"]
 
@@ -93,9 +79,8 @@ def run(args: argparse.Namespace) -> int:
         raise AllocError(f"--sequence {args.sequence} needs --amplitude (channel units)")
     ams, source = set_from_args(args)
     if args.set is not None:
-        names = set_file_field(set_path(args.set), "channels")
-        channels = names if isinstance(names, list) and len(names) == ams.k else [f"v{i + 1}" for i in range(ams.k)]
-        units = set_units(args)
+        channels = list(channel_names(ams))
+        units = set_units(args, ams)
     else:
         channels = list(args.channels if args.channels is not None else DEFAULT_CHANNELS)
         # a rotor's u = ω² reaches 1e6: allocate in u / max u_max (the same set of moments), as alloc compare does
@@ -124,37 +109,33 @@ def run(args: argparse.Namespace) -> int:
     writer = AtomicWriter(args.out)  # checks the folder before the run
     result = simulate(ams, demands, method=args.method, rate_limits=rate, dt=args.dt, options=options)
     n_met = int(np.count_nonzero(result.status == "met"))
-    with writer:
-        writer.discard(*FIGURES)
-        settings = {"method": args.method, "options": options, "dt_s": args.dt, "rate_limits_u_per_s": rate.tolist(),
-                    "sequence": sequence, "n_frames": int(demands.shape[0]), "n_met": n_met,
-                    "max_error": float(np.max(result.error)) if result.error.size else None}
-        writer.write_text("simulate.json", report_json({"set": source, "input": input_record(args), "channels": channels,
-                                                        "units": units, "settings": settings, "demands": demands.tolist()}
-                                                       | result.to_dict()))
-        buf = io.StringIO()
-        out = csv.writer(buf, lineterminator="\n")
-        out.writerow(["t_s"] + [f"u{j + 1}" for j in range(ams.m)] + [f"demand_{c}" for c in channels]
-                     + [f"achieved_{c}" for c in channels] + ["error", "status"])
-        for i in range(demands.shape[0]):
-            out.writerow([repr(float(result.t[i]))] + [repr(float(v)) for v in result.u[i]]
-                         + [repr(float(v)) for v in demands[i]] + [repr(float(v)) for v in result.achieved[i]]
-                         + [repr(float(result.error[i])), result.status[i]])
-        writer.write_text("simulate.csv", buf.getvalue())
-        with open(writer.path("simulate.npz"), "wb") as fh:
-            np.savez(fh, demands=demands, t=result.t, u=result.u, achieved=result.achieved, error=result.error,
-                     status=result.status.astype(str), lower=result.lower, upper=result.upper)
-        if not args.no_figures:
-            from .. import plots
-            from ..rays import boundary_scale
+    settings = {"method": args.method, "options": options, "dt_s": args.dt, "rate_limits_u_per_s": rate.tolist(),
+                "sequence": sequence, "n_frames": int(demands.shape[0]), "n_met": n_met,
+                "max_error": float(np.max(result.error)) if result.error.size else None}
+    data = {"set": source, "input": input_record(args), "channels": channels, "units": units, "settings": settings,
+            "demands": demands.tolist()} | result.to_dict()
+    rows = [["t_s"] + [f"u{j + 1}" for j in range(ams.m)] + [f"demand_{c}" for c in channels]
+            + [f"achieved_{c}" for c in channels] + ["error", "status"]]
+    rows += [[float(result.t[i]), *map(float, result.u[i]), *map(float, demands[i]), *map(float, result.achieved[i]),
+              float(result.error[i]), result.status[i]] for i in range(demands.shape[0])]
 
-            eye = np.eye(ams.k)
-            extents = np.maximum(boundary_scale(ams, eye), boundary_scale(ams, -eye))
-            plots.plot_simulation(result, demands, writer.path("simulate.png"), channels=channels, extents=extents,
-                                  title=f"{args.method} on {source}: {n_met} of {demands.shape[0]} frames met, dt {args.dt:g} s")
-    if not args.quiet:
-        print(f"{source}: {args.method}, {demands.shape[0]} frames of {args.dt:g} s; {n_met} met, "
-              f"largest error {float(np.max(result.error)):.3g}")
-        for line in written_lines(writer):
-            print(line)
-    return 0
+    def arrays(fh) -> None:
+        np.savez(fh, demands=demands, t=result.t, u=result.u, achieved=result.achieved, error=result.error,
+                 status=result.status.astype(str), lower=result.lower, upper=result.upper)
+
+    def figure(path) -> None:
+        from .. import plots
+        from ..rays import boundary_scale
+
+        eye = np.eye(ams.k)
+        extents = np.maximum(boundary_scale(ams, eye), boundary_scale(ams, -eye))
+        plots.plot_simulation(result, demands, path, channels=channels, extents=extents,
+                              title=f"{args.method} on {source}: {n_met} of {demands.shape[0]} frames met, dt {args.dt:g} s")
+
+    def console() -> list[str]:
+        return [f"{source}: {args.method}, {demands.shape[0]} frames of {args.dt:g} s; {n_met} met, "
+                f"largest error {float(np.max(result.error)):.3g}"]
+
+    report = Report(files=[JsonFile("simulate.json", data), CsvFile("simulate.csv", rows), ArraysFile("simulate.npz", arrays),
+                           Figure("simulate.png", figure)], lines=console, replaces=FIGURES)
+    return emit(report, writer, quiet=args.quiet, figures=not args.no_figures)

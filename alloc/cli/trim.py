@@ -3,14 +3,15 @@
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..errors import AllocError
-from ._common import check_rows_output, load_plant_arg, plant_arg, plant_record, rows_output
+from ._args import plant_arg
+from ._emit import emit, rows_format, rows_report
+from ._plants import load_plant_arg, plant_record
 
 if TYPE_CHECKING:
     from ..aircraft.trim import TrimResult
@@ -65,7 +66,7 @@ def run(args: argparse.Namespace) -> int:
         trim,
     )
 
-    check_rows_output(args.out, "csv")  # a bad --out is refused before any work
+    rows_format(args.out, "csv")  # a bad --out is refused before any work
     plant, aero = load_plant_arg(args)
     lim = np.array(args.limits)
     if np.any(lim <= 0):
@@ -90,11 +91,10 @@ def run(args: argparse.Namespace) -> int:
         "residual_N": r.residual,
         "status": r.status,
     }
-    rows_output(args.out, columns, "csv", extra={"plant": plant_record(plant, aero)})
     bad = int(np.count_nonzero(~r.trimmed))
-    if bad:
-        print(f"alloc: {_summary(r)}", file=sys.stderr)
-    return 1 if bad else 0
+    report, writer = rows_report(args.out, columns, "csv", extra={"plant": plant_record(plant, aero)},
+                                 warnings=[f"alloc: {_summary(r)}"] if bad else (), status=1 if bad else 0)
+    return emit(report, writer)
 
 
 def _summary(r: TrimResult) -> str:

@@ -6,27 +6,12 @@ import argparse
 from functools import partial
 
 from ..errors import AllocError
-from ._common import (
-    REPORT_UNITS_NOTE,
-    executor_args,
-    load_plant_arg,
-    output_args,
-    plant_arg,
-    plant_label,
-    plant_record,
-    positive_int,
-    report_json,
-    requirements_arg,
-    requirements_from_args,
-    requirements_si,
-    seed_int,
-    stage,
-    sweep_executor,
-    table_text,
-    tilts_text,
-    units_field,
-    written_lines,
-)
+from ._args import executor_args, output_args, plant_arg, positive_int, requirements_arg, seed_int
+from ._emit import ArraysFile, Figure, JsonFile, Report, emit
+from ._execution import stage, sweep_executor
+from ._formatting import table_text
+from ._plants import load_plant_arg, plant_label, plant_record, requirements_from_args, requirements_si, tilts_text
+from ._units import REPORT_UNITS_NOTE, units_field
 
 __all__ = ["FIGURES", "add_parser", "run"]
 
@@ -99,23 +84,20 @@ def run(args: argparse.Namespace) -> int:
     elapsed = time.perf_counter() - t0
     summary = res.to_dict() | {"executor": kind, "workers": workers, "seconds": elapsed}
     summary |= {"plant": plant_record(plant, aero), "requirements": requirements_si(req), "units": units_field(req.channels, note=REPORT_UNITS_NOTE)}
-    with writer:  # commits on success, removes the staged files on any error
-        writer.discard(*FIGURES)  # those not written below
-        writer.write_text("uncertainty.json", report_json(summary))
-        with open(writer.path("uncertainty.npz"), "wb") as fh:
-            res.to_npz(fh)
-        if not args.no_figures:
-            from .. import plots
 
-            plots.plot_uncertainty(
-                {"P(controllable), exact": res.convergence("controllable"), "mean required_scale (exact)": res.convergence("required_scale"),
-                 "P(eq. 31 on the grid)": res.convergence("grid_controllable"),
-                 "mean of min(m)": res.convergence("min_margin")},
-                res.probability, writer.path("uncertainty.png"),
-                title=f"{plant_label(plant)}: {res.n_samples} {args.sampler} samples of {', '.join(sorted(plant.uncertainty))}",
-                n_samples=res.n_samples,
-            )
-    if not args.quiet:
+    def uncertainty_figure(path) -> None:
+        from .. import plots
+
+        plots.plot_uncertainty(
+            {"P(controllable), exact": res.convergence("controllable"), "mean required_scale (exact)": res.convergence("required_scale"),
+             "P(eq. 31 on the grid)": res.convergence("grid_controllable"),
+             "mean of min(m)": res.convergence("min_margin")},
+            res.probability, path,
+            title=f"{plant_label(plant)}: {res.n_samples} {args.sampler} samples of {', '.join(sorted(plant.uncertainty))}",
+            n_samples=res.n_samples,
+        )
+
+    def console() -> list[str]:
         rows = []
         verdicts = summary["verdicts"]
         for name in METRICS:
@@ -125,17 +107,18 @@ def run(args: argparse.Namespace) -> int:
             spread = f"{m['mc_standard_error']:.2g}" if v is None else (
                 "-" if v["wilson_interval"] is None else f"Wilson [{v['wilson_interval'][0]:.3g}, {v['wilson_interval'][1]:.3g}]")
             rows.append([name, f"{m['mean']:.4g}", spread, f"{q[0]:.4g}", f"{q[1]:.4g}", f"{q[2]:.4g}"])
-        print(f"plant {plant_label(plant)}, {tilts_text(plant)}; {aero.describe()}")
-        print(f"plant {plant.name}, {res.n_samples} samples ({args.sampler}, seed {args.seed}), {kind} executor with {workers} worker(s), {elapsed:.2f} s")
-        print(table_text(rows, ["metric", "mean", "MC std err (proportions: Wilson interval, z = 2)", "5 %", "50 %", "95 %"]))
         lo, hi = summary["min_direction_probability_wilson_interval"]
-        print(f"directions with P(m >= 0) < 1: {summary['directions_with_probability_below_1']} of {summary['n_directions']}; "
-              f"lowest P = {summary['min_direction_probability']:.3f} (Wilson [{lo:.3g}, {hi:.3g}])")
-        for line in verdict_lines(verdicts):
-            print(line)
-        for line in written_lines(writer):
-            print(line)
-    return 0
+        return [f"plant {plant_label(plant)}, {tilts_text(plant)}; {aero.describe()}",
+                f"plant {plant.name}, {res.n_samples} samples ({args.sampler}, seed {args.seed}), {kind} executor with "
+                f"{workers} worker(s), {elapsed:.2f} s",
+                table_text(rows, ["metric", "mean", "MC std err (proportions: Wilson interval, z = 2)", "5 %", "50 %", "95 %"]),
+                f"directions with P(m >= 0) < 1: {summary['directions_with_probability_below_1']} of {summary['n_directions']}; "
+                f"lowest P = {summary['min_direction_probability']:.3f} (Wilson [{lo:.3g}, {hi:.3g}])",
+                *verdict_lines(verdicts)]
+
+    report = Report(files=[JsonFile("uncertainty.json", summary), ArraysFile("uncertainty.npz", res.to_npz),
+                           Figure("uncertainty.png", uncertainty_figure)], lines=console, replaces=FIGURES)
+    return emit(report, writer, quiet=args.quiet, figures=not args.no_figures)
 
 
 #: How each verdict is named on its line (what it proves, in short).

@@ -7,19 +7,11 @@ from pathlib import Path
 
 from ..errors import AllocError
 from ..rays import ALL_METHODS
-from ._common import (
-    fmt_ratio,
-    fmt_time,
-    input_record,
-    report_json,
-    seed_int,
-    set_from_args,
-    set_source_args,
-    set_units,
-    stage,
-    table_text,
-    written_lines,
-)
+from ._args import seed_int, set_source_args
+from ._emit import ArraysFile, Figure, JsonFile, Report, emit
+from ._execution import stage
+from ._formatting import fmt_ratio, fmt_time, table_text
+from ._sets import input_record, set_from_args, set_units
 
 __all__ = ["FIGURES", "add_parser", "run"]
 
@@ -103,62 +95,47 @@ def run(args: argparse.Namespace) -> int:
             progress=lps.update,
         )
 
-    with writer:  # commits on success, removes the staged files on any error
-        writer.discard(*FIGURES)  # those not written below
-        data = report.to_dict(source)
-        data["set"]["units"] = set_units(args)
-        data["input"] = input_record(args)
-        writer.write_text("verify.json", report_json(data))
-        with open(writer.path("verify.npz"), "wb") as fh:
-            report.to_npz(fh)
-        if not args.no_figures:
-            from .. import plots
+    data = report.to_dict(source)
+    data["set"]["units"] = set_units(args, ams)
+    data["input"] = input_record(args)
+    out = Report(files=[JsonFile("verify.json", data), ArraysFile("verify.npz", report.to_npz), *_figures(report, ams, source)],
+                 lines=lambda: _console(report, ams, source), replaces=FIGURES, status=1 if report.disagreements() else 0)
+    return emit(out, writer, quiet=args.quiet, figures=not args.no_figures)
 
-            label = f"{source}: k = {ams.k}, m = {ams.m}, {report.n_directions:,} directions"
-            others = {name: rep.scale for name, rep in report.methods.items() if name != report.reference}
-            ref = report.methods[report.reference]
-            if others:
-                plots.plot_scale_agreement(
-                    report.reference,
-                    ref.scale,
-                    others,
-                    {name: report.methods[name].rel_err for name in others},
-                    writer.path("verify_scale.png"),
-                    title=f"λ against {report.reference} — {label}",
-                    tolerances={name: report.methods[name].tolerance for name in others},
-                )
-            plots.plot_time_histogram(
-                {name: rep.per_call_s for name, rep in report.methods.items()},
-                writer.path("verify_time.png"),
-                title=f"time per single-direction call — {label}",
-            )
-            if others:
-                plots.plot_error_histogram(
-                    {name: report.methods[name].rel_err for name in others},
-                    {name: report.methods[name].tolerance for name in others},
-                    writer.path("verify_error.png"),
-                    title=f"relative disagreement with {report.reference} — {label}",
-                )
-    if not args.quiet:
-        rows = []
-        for name, rep in report.methods.items():
-            s = rep.summary()
-            rows.append(
-                [
-                    name,
-                    "reference" if name == report.reference else f"{rep.max_rel_err:.1e}",
-                    str(s["n_over_tol"]),
-                    fmt_time(rep.per_direction_s),
-                    fmt_time(s["per_direction_s"]["median"]),
-                    fmt_ratio(rep.speedup_vs_scipy),
-                ]
-            )
-        header = ["method", "max rel err", "over tol", "time/direction", "median call", "speed-up vs scipy"]
-        print(f"{source} (k = {ams.k}, m = {ams.m}, {ams.n_facets} facets), {report.n_directions:,} directions; reference {report.reference}")
-        print(table_text(rows, header))
-        for name, why in report.left_out.items():
-            print(f"left out: {name} ({why})")
-        for line in written_lines(writer):
-            print(line)
-    bad = report.disagreements()
-    return 1 if bad else 0
+
+def _figures(report, ams, source: str) -> list[Figure]:
+    """λ against the reference, the time per call and the disagreement (the first and last when there are other methods)."""
+    from .. import plots
+
+    label = f"{source}: k = {ams.k}, m = {ams.m}, {report.n_directions:,} directions"
+    others = {name: rep.scale for name, rep in report.methods.items() if name != report.reference}
+    ref = report.methods[report.reference]
+    rel_err = {name: report.methods[name].rel_err for name in others}
+    tolerances = {name: report.methods[name].tolerance for name in others}
+    scale = Figure("verify_scale.png", lambda path: plots.plot_scale_agreement(
+        report.reference, ref.scale, others, rel_err, path, title=f"λ against {report.reference} — {label}", tolerances=tolerances))
+    time = Figure("verify_time.png", lambda path: plots.plot_time_histogram(
+        {name: rep.per_call_s for name, rep in report.methods.items()}, path, title=f"time per single-direction call — {label}"))
+    error = Figure("verify_error.png", lambda path: plots.plot_error_histogram(
+        rel_err, tolerances, path, title=f"relative disagreement with {report.reference} — {label}"))
+    return [scale, time, error] if others else [time]
+
+
+def _console(report, ams, source: str) -> list[str]:
+    """The header, the table of methods (accuracy, timing) and the methods left out."""
+    rows = []
+    for name, rep in report.methods.items():
+        s = rep.summary()
+        rows.append(
+            [
+                name,
+                "reference" if name == report.reference else f"{rep.max_rel_err:.1e}",
+                str(s["n_over_tol"]),
+                fmt_time(rep.per_direction_s),
+                fmt_time(s["per_direction_s"]["median"]),
+                fmt_ratio(rep.speedup_vs_scipy),
+            ]
+        )
+    header = ["method", "max rel err", "over tol", "time/direction", "median call", "speed-up vs scipy"]
+    return [f"{source} (k = {ams.k}, m = {ams.m}, {ams.n_facets} facets), {report.n_directions:,} directions; reference {report.reference}",
+            table_text(rows, header)] + [f"left out: {name} ({why})" for name, why in report.left_out.items()]

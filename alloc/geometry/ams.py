@@ -64,6 +64,34 @@ def _check_magnitude(G: np.ndarray) -> None:
         )
 
 
+def _channel_names(channels: object, k: int) -> tuple[str, ...] | None:
+    """``channels`` as a tuple of k non-empty names (None stays None); an InputError names ``channels`` otherwise."""
+    if channels is None:
+        return None
+    if isinstance(channels, str) or not hasattr(channels, "__len__"):
+        raise InputError(f"channels must be a sequence of {k} names, one per row of B; got {type(channels).__name__}")
+    names = tuple(channels)
+    if len(names) != k:
+        raise ShapeError(f"channels has {len(names)} names; expected k = {k}, one per row of B")
+    bad = [c for c in names if not isinstance(c, str) or not c]
+    if bad:
+        raise InputError(f"channels must be non-empty strings; got {bad[0]!r}")
+    return names
+
+
+def _unit_texts(units: object) -> dict[str, str] | None:
+    """``units`` as a dict of name to unit text (None stays None); an InputError names ``units`` otherwise."""
+    if units is None:
+        return None
+    if not hasattr(units, "items"):
+        raise InputError(f"units must be a mapping of names to unit texts; got {type(units).__name__}")
+    out = dict(units.items())
+    bad = [(key, value) for key, value in out.items() if not isinstance(key, str) or not isinstance(value, str)]
+    if bad:
+        raise InputError(f"units must map names to unit texts; got {bad[0][0]!r}: {bad[0][1]!r}")
+    return out
+
+
 class AttainableMomentSet:
     """The attainable moment set ``{B u : u_min <= u <= u_max}``, seen from ``origin``.
 
@@ -86,16 +114,23 @@ class AttainableMomentSet:
     origin : array_like, shape (k,), optional
         The point rays start from, in moment coordinates (default 0), e.g. the
         hover equilibrium.  Must lie in the set (the boundary is allowed).
+    channels : sequence of str, length k, optional
+        The names of B's rows (as a set file gives them); None: unnamed.
+    units : mapping of str to str, optional
+        The unit of each channel and quantity (a set file's ``units``
+        object, e.g. ``{"n_z": "1", "u": "rad"}``); None: not stated.
 
     Raises
     ------
     ShapeError, NonFiniteError, BoundsError
-        For malformed inputs.
+        For malformed inputs (``channels`` not k names, ``units`` not a
+        mapping of names to unit texts: InputError naming it).
     OriginOutsideError
         If ``origin`` lies outside the set; the message says by how much.
     """
 
-    def __init__(self, B: object, u_min: object, u_max: object, *, origin: object = None) -> None:
+    def __init__(self, B: object, u_min: object, u_max: object, *, origin: object = None, channels: object = None,
+                 units: object = None) -> None:
         B = as_matrix(B, "B")
         k, m = B.shape
         if k < 2:
@@ -109,6 +144,8 @@ class AttainableMomentSet:
                 f"u_min must not exceed u_max; effector {j} has u_min = {u_min[j]:.6g} > u_max = {u_max[j]:.6g}"
             )
         origin = np.zeros(k) if origin is None else as_vector(origin, "origin", k)
+        self._channels = _channel_names(channels, k)
+        self._units = _unit_texts(units)
 
         self._B = readonly(B, float)
         self._u_min = readonly(u_min, float)
@@ -122,14 +159,20 @@ class AttainableMomentSet:
         self._derived: dict[str, object] = {}
         self._check_origin_and_build()
 
-    def to_dict(self) -> dict[str, list]:
-        """The set as the JSON-ready dictionary that :func:`alloc.runtime.files.load_set` reads (B, u_min, u_max, origin)."""
-        return {
+    def to_dict(self) -> dict[str, object]:
+        """The set as the JSON-ready dictionary that :func:`alloc.runtime.files.load_set` reads (B, u_min, u_max,
+        origin, and ``channels`` and ``units`` when the set has them)."""
+        out: dict[str, object] = {
             "B": self.B.tolist(),
             "u_min": self.u_min.tolist(),
             "u_max": self.u_max.tolist(),
             "origin": self.origin.tolist(),
         }
+        if self._channels is not None:
+            out["channels"] = list(self._channels)
+        if self._units is not None:
+            out["units"] = dict(self._units)
+        return out
 
     def derived(self, key: str, build: Callable[[], object]) -> object:
         """Return a quantity derived from this set, building it once on first use.
@@ -242,6 +285,16 @@ class AttainableMomentSet:
     def origin(self) -> np.ndarray:
         """Reference point rays start from, shape (k,), moment coordinates, read-only."""
         return self._origin
+
+    @property
+    def channels(self) -> tuple[str, ...] | None:
+        """The names of B's rows, k of them, or None when the set was given none."""
+        return self._channels
+
+    @property
+    def units(self) -> dict[str, str] | None:
+        """The set's units (a copy: channel or quantity name to unit text), or None when it states none."""
+        return None if self._units is None else dict(self._units)
 
     @property
     def k(self) -> int:

@@ -113,6 +113,11 @@ def load_set(source: str | os.PathLike[str]) -> AttainableMomentSet:
         ``u_min``/``u_max`` or ``plim``) or ``.csv`` (a row per effector);
         see :mod:`alloc.runtime.set_files` and ``docs/file-formats.md``.
 
+    Returns
+    -------
+    AttainableMomentSet
+        With the file's ``channels`` and ``units`` when it gives them (else None).
+
     Raises
     ------
     DataFileError
@@ -126,7 +131,8 @@ def load_set(source: str | os.PathLike[str]) -> AttainableMomentSet:
     path = set_file_path(source)
     contents = read_set_file(path)
     try:
-        return AttainableMomentSet(contents.B, contents.u_min, contents.u_max, origin=contents.origin)
+        return AttainableMomentSet(contents.B, contents.u_min, contents.u_max, origin=contents.origin,
+                                   channels=contents.channels, units=contents.units)
     except SettingError:
         raise  # the environment's fault, not the file's
     except AllocError as exc:

@@ -15,7 +15,7 @@ from numpy.testing import assert_allclose
 from alloc import boundary_scale, direct_allocation
 from alloc.aircraft import hover_ams, load_plant
 from alloc.cli import main
-from alloc.cli._common import CHANNEL_UNITS, ROTOR_INPUT_UNIT
+from alloc.cli._units import CHANNEL_UNITS, ROTOR_INPUT_UNIT
 from alloc.controllability.uncertainty import analyse_uncertainty
 from alloc.errors import InputError
 from alloc.runtime.data import builtin_set_path
@@ -283,7 +283,7 @@ def test_method_auto_is_the_default_and_the_output_names_what_ran(command, key, 
 
 def test_an_infinite_value_is_null_with_its_path_and_sign_never_a_string(tmp_path):
     """Before: a 1e-310 demand wrote "scale": ["inf", ...] (the docs promise no strings for numbers)."""
-    from alloc.cli._common import dumps
+    from alloc.cli._writers import dumps
 
     demands = tmp_path / "tiny.json"
     demands.write_text(json.dumps({"demands": [[1e-310, 0.0, 0.0], [0.1, 0.0, 0.0]]}))
