@@ -9,7 +9,8 @@ import numpy as np
 
 from ..errors import AllocError
 from ._args import DEFAULT_PLANT, plant_arg, positive_int
-from ._emit import Figure, JsonFile, Report, emit, file_writers
+from ._emit import Report, emit, file_writers
+from ._files import Figure, JsonFile
 from ._formatting import table_text
 from ._plants import load_plant_arg, plant_label, plant_record, tilts_text
 from ._sets import channel_names, load_set_arg, set_record

@@ -8,7 +8,8 @@ from pathlib import Path
 
 from ..errors import AllocError
 from ._args import DEFAULT_CHANNELS, option_arg, options_record, output_args, parse_options, positive_int, seed_int, set_source_args
-from ._emit import ArraysFile, CsvFile, Figure, JsonFile, Report, emit
+from ._emit import Report, emit
+from ._files import ArraysFile, CsvFile, Figure, JsonFile
 from ._formatting import table_text
 from ._sets import input_record, set_from_args, set_units
 from ._units import units_field

@@ -14,8 +14,9 @@ from ..design.requirement_set import (
     RMS_SOURCES,
 )
 from ._args import above_one, executor_args, output_args, plant_arg, requirements_arg, seed_int
-from ._emit import Figure, JsonFile, Report, TextFile, emit
+from ._emit import Report, emit
 from ._execution import stage, sweep_executor
+from ._files import Figure, JsonFile, TextFile
 from ._formatting import table_text
 from ._plants import builtin_name, load_plant_arg, plant_label, plant_record, requirements_from_args, requirements_si, tilts_text
 from ._units import REPORT_UNITS_NOTE, units_field

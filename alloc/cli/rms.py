@@ -7,8 +7,9 @@ import dataclasses
 from functools import partial
 
 from ._args import executor_args, output_args, plant_arg, requirements_arg
-from ._emit import ArraysFile, CsvFile, Figure, JsonFile, Report, TextFile, emit
+from ._emit import Report, emit
 from ._execution import stage, sweep_executor
+from ._files import ArraysFile, CsvFile, Figure, JsonFile, TextFile
 from ._formatting import metrics_row, table_text
 from ._plants import load_plant_arg, plant_label, plant_record, requirements_from_args, requirements_si, tilts_text
 from ._units import REPORT_UNITS_NOTE, units_field

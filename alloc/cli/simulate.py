@@ -9,7 +9,8 @@ import numpy as np
 
 from ..errors import AllocError
 from ._args import DEFAULT_CHANNELS, finite_float, option_arg, output_args, parse_options, set_source_args
-from ._emit import ArraysFile, CsvFile, Figure, JsonFile, Report, emit
+from ._emit import Report, emit
+from ._files import ArraysFile, CsvFile, Figure, JsonFile
 from ._sets import channel_names, input_record, set_from_args, set_units
 from ._units import units_field
 

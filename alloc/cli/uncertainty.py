@@ -7,8 +7,9 @@ from functools import partial
 
 from ..errors import AllocError
 from ._args import executor_args, output_args, plant_arg, positive_int, requirements_arg, seed_int
-from ._emit import ArraysFile, Figure, JsonFile, Report, emit
+from ._emit import Report, emit
 from ._execution import stage, sweep_executor
+from ._files import ArraysFile, Figure, JsonFile
 from ._formatting import table_text
 from ._plants import load_plant_arg, plant_label, plant_record, requirements_from_args, requirements_si, tilts_text
 from ._units import REPORT_UNITS_NOTE, units_field

@@ -8,8 +8,9 @@ from pathlib import Path
 from ..errors import AllocError
 from ..rays import ALL_METHODS
 from ._args import seed_int, set_source_args
-from ._emit import ArraysFile, Figure, JsonFile, Report, emit
+from ._emit import Report, emit
 from ._execution import stage
+from ._files import ArraysFile, Figure, JsonFile
 from ._formatting import fmt_ratio, fmt_time, table_text
 from ._sets import input_record, set_from_args, set_units
 

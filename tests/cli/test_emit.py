@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from alloc.cli import main
-from alloc.cli._emit import ArraysFile, CsvFile, Figure, JsonFile, Report, TextFile, emit, file_writers
+from alloc.cli._emit import Report, emit, file_writers
+from alloc.cli._files import ArraysFile, CsvFile, Figure, JsonFile, TextFile
 from alloc.cli._writers import dumps
 from alloc.errors import AllocError
 from alloc.runtime.output_set import AtomicWriter
