@@ -330,7 +330,7 @@ def test_failures_report_acai_and_hover_lost_on_a_plant_with_idle_rotors():
         assert not case.hover_possible and case.hover_violation > 0
         assert case.acai < 0 and -case.acai >= case.hover_violation * (1 - 1e-12)
         assert case.required_scale == 0.0 and not case.controllable
-    from alloc.cli._common import dumps
+    from alloc.cli._writers import dumps
 
     data = json.loads(dumps(analysis.to_dict()))
     assert data["cases"][0]["case"] == "nominal" and data["cases"][1]["mean_margin"] is None  # NaN written as null
