@@ -72,6 +72,10 @@ class Report:
     status: int = 0
 
     def __post_init__(self) -> None:
+        for name in ("files", "replaces", "warnings"):
+            object.__setattr__(self, name, tuple(getattr(self, name)))
+        if not callable(self.lines):
+            object.__setattr__(self, "lines", tuple(self.lines))
         for f in self.files:
             if not isinstance(f, (JsonFile, CsvFile, TextFile, ArraysFile, Figure)):
                 raise TypeError(f"Report.files holds a {type(f).__name__}; expected JsonFile, CsvFile, TextFile, ArraysFile or Figure")
@@ -107,8 +111,10 @@ def emit(report: Report, writer: AtomicWriter | Mapping[Path, AtomicWriter] | No
     Raises
     ------
     AllocError
-        A file cannot be written or a figure not drawn: nothing is committed,
-        and every folder keeps its previous set.
+        A file cannot be staged or a figure not drawn: nothing is committed,
+        and every folder keeps its previous set.  (Files the user named in
+        two folders are two sets, committed one after the other: a failure
+        while the second commits leaves the first's new file.)
     """
     staged = [f for f in report.files if figures or not f.is_figure]
     folder, by_target = _writers_of(report, writer)

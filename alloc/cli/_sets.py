@@ -13,6 +13,7 @@ from ._units import ROTOR_INPUT_UNIT, units_field
 __all__ = [
     "NO_UNITS",
     "channel_names",
+    "file_units",
     "input_record",
     "load_set_arg",
     "refuse_channels_with_set",
@@ -79,6 +80,11 @@ def channel_names(ams) -> tuple[str, ...]:
     return ams.channels if ams.channels is not None else tuple(f"v{i + 1}" for i in range(ams.k))
 
 
+def file_units(ams) -> dict[str, str] | str:
+    """A set file's own units (carried by the loaded set), else the note :data:`NO_UNITS`."""
+    return ams.units if ams.units is not None else NO_UNITS
+
+
 def set_record(source: str | Path, path: Path) -> dict[str, object]:
     """Which set file ran, for every output: the built-in name (or None), the file and the SHA-256 of its bytes."""
     import hashlib
@@ -118,6 +124,6 @@ def set_units(args: argparse.Namespace, ams) -> dict[str, str] | str:
     own ``units`` object (carried by ``ams``), else a note that it states none.
     """
     if args.set is not None:
-        return ams.units if ams.units is not None else NO_UNITS
+        return file_units(ams)
     channels = args.channels if args.channels is not None else DEFAULT_CHANNELS
     return units_field(channels, u=ROTOR_INPUT_UNIT, note="B maps u to the channels; the set's origin and every moment absolute")

@@ -13,7 +13,7 @@ from ..errors import AllocError
 from ._args import option_arg, options_record, parse_options
 from ._emit import emit, rows_format, rows_report
 from ._provenance import provenance
-from ._sets import NO_UNITS, load_set_arg, set_record
+from ._sets import file_units, load_set_arg, set_record
 
 __all__ = ["ALLOCATOR_CONVENTION", "ALLOCATOR_NOTES", "CONVENTION", "METHOD_CHOICES", "NOTES", "add_parser", "run"]
 
@@ -107,7 +107,7 @@ def run(args: argparse.Namespace) -> int:
                   "convention": ALLOCATOR_CONVENTION}
         notes = ALLOCATOR_NOTES
     report, writer = rows_report(args.out, columns, "json",
-                                 extra=extra | {"units": ams.units if ams.units is not None else NO_UNITS, "notes": notes,
+                                 extra=extra | {"units": file_units(ams), "notes": notes,
                                                 "set_file": set_record(args.set, path), "provenance": provenance()})
     return emit(report, writer)
 
