@@ -1,7 +1,10 @@
 """The ``alloc`` command: argument parsing and output files only; the science lives in the library.
 
 One module per command, each with ``add_parser(sub)`` (its options, beside
-its handler) and ``run(args) -> int``.  Bad input prints one line,
+its handler) and ``run(args) -> int``, which parses, calls the library,
+describes its output set and console text as a :class:`~alloc.cli._emit.Report`
+and returns :func:`~alloc.cli._emit.emit` of it; a command is registered by
+its name in :data:`COMMANDS`.  Bad input prints one line,
 ``alloc: error: ...``, and exits with status 2.
 """
 
