@@ -121,8 +121,8 @@ def run(args: argparse.Namespace) -> int:
               float(result.error[i]), result.status[i]] for i in range(demands.shape[0])]
 
     def arrays(fh) -> None:
-        np.savez(fh, demands=demands, t=result.t, u=result.u, achieved=result.achieved, error=result.error,
-                 status=result.status.astype(str), lower=result.lower, upper=result.upper)
+        np.savez_compressed(fh, demands=demands, t=result.t, u=result.u, achieved=result.achieved, error=result.error,
+                            status=result.status.astype(str), lower=result.lower, upper=result.upper)
 
     def figure(path) -> None:
         from .. import plots

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from functools import cached_property
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -12,6 +13,9 @@ from .._tolerances import ORIGIN_TOL, ZERO_OFFSET_TOL
 from .._validate import as_directions, as_finite_float, as_matrix, as_points, as_vector
 from ..errors import BoundsError, InputError, OriginOutsideError, SetTooLargeError, ShapeError
 from . import zonotope as zt
+
+if TYPE_CHECKING:
+    from matplotlib.figure import FigureBase
 
 __all__ = ["ORIGIN_TOL", "ZERO_OFFSET_TOL", "AttainableMomentSet", "origin_offsets"]
 
@@ -359,6 +363,27 @@ class AttainableMomentSet:
     def size(self) -> float:
         """A length scale of the set: the sum of the generator lengths (or the centre's size)."""
         return self._size
+
+    def plot(self, *, reaches: dict | None = None, title: str | None = None, fig: FigureBase | None = None) -> FigureBase:
+        """Draw the set as QCAT's ``vview`` does (:func:`alloc.plots.draw_ams`): a 3-D view (k = 3) and every plane section.
+
+        Parameters
+        ----------
+        reaches : dict, optional
+            Per channel pair ``(i, j)``, each allocator's met demands
+            (:class:`~alloc.allocation.plane_reach.PlaneReach` lists).
+        title : str, optional
+        fig : matplotlib.figure.Figure or SubFigure, optional
+            Where to draw (a new Figure on matplotlib's object API when None).
+
+        Returns
+        -------
+        matplotlib.figure.FigureBase
+            The figure drawn on; the axes are named by :attr:`channels` when the set has them.
+        """
+        from ..plots import draw_ams
+
+        return draw_ams(self, reaches=reaches, title=title, fig=fig)
 
     def __repr__(self) -> str:
         flat = f", flat (rank {self.rank})" if self.is_flat else ""

@@ -42,7 +42,7 @@ def draw_ams(
     ams : AttainableMomentSet
         The set, with its origin inside it; drawn relative to its origin.
     channels : sequence of str, optional
-        Names of the k channels (default v1 ... vk).
+        Names of the k channels (default: the set's own :attr:`~AttainableMomentSet.channels`, else v1 ... vk).
     reaches : dict, optional
         Per channel pair ``(i, j)``, a list of
         :class:`~alloc.allocation.plane_reach.PlaneReach`: each allocator's met
@@ -67,6 +67,8 @@ def draw_ams(
 
     from ..geometry.sections import facet_polygons, plane_section
 
+    if channels is None:
+        channels = ams.channels
     names = [f"v{i + 1}" for i in range(ams.k)] if channels is None else list(channels)
     if len(names) != ams.k:
         raise InputError(f"channels has {len(names)} names; expected {ams.k}")

@@ -70,3 +70,14 @@ def test_a_design_study_plots_each_of_its_figures():
                      lambda f, figure=figure: plots.draw_design_study(study, figure=figure, fig=f))
     with pytest.raises(Exception, match="figure"):
         study.plot(figure="bars")
+
+
+def test_a_set_plots_itself_with_its_own_channel_names():
+    from alloc import plots
+    from alloc.runtime.files import load_set
+
+    ams = load_set("admire")
+    _same_figure(ams, lambda f: ams.plot(fig=f), lambda f: plots.draw_ams(ams, channels=ams.channels, fig=f))
+    named = ams.plot()
+    labels = {a.get_xlabel() for a in named.axes} | {a.get_ylabel() for a in named.axes}
+    assert ams.channels is not None and any(ams.channels[0] in text for text in labels), labels
