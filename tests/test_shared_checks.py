@@ -9,7 +9,7 @@ import pytest
 from conftest import assert_message
 
 from alloc import _tolerances
-from alloc._helpers import finite_or_none, readonly
+from alloc._helpers import finite_or_none, format_duration, readonly
 from alloc._validate import as_count, as_real_array, check_finite
 from alloc.errors import InputError, NonFiniteError, ShapeError
 
@@ -123,3 +123,22 @@ def test_each_shared_tolerance_has_one_definition():
             stripped = line.lstrip()
             assert not any(stripped.startswith((f"{n} =", f"{n}:", f"_{n} =")) for n in names), (path, line)
             assert not stripped.startswith(("def _readonly(", "def _finite_or_none(")), (path, line)
+            if path.name != "_helpers.py":  # durations are written as text in one place
+                assert not stripped.startswith(("def format_seconds(", "def _format_seconds(", "def _duration(", "def fmt_time(",
+                                                "def format_duration(")), (path, line)
+
+
+@pytest.mark.parametrize(("seconds", "style", "text"), [
+    (28.3e-6, "si", "28.3 µs"), (999.96e-6, "si", "1 ms"), (3e-10, "si", "0.3 ns"), (float("nan"), "si", "-"),
+    (245.0, "clock", "4 min 05 s"), (59.4, "clock", "59.4 s"), (3725.0, "clock", "1 h 02 min"), (-1.0, "clock", "-"),
+    (90.0, "estimate", "90 s"), (2000.0, "estimate", "33.3 min"), (230400.0, "estimate", "64 h"), (float("inf"), "estimate", "-"),
+])
+def test_format_duration_styles(seconds, style, text):
+    assert format_duration(seconds, style) == text
+
+
+def test_format_duration_names_a_bad_style():
+    from alloc.errors import InputError
+
+    with pytest.raises(InputError, match="style must be one of si, clock, estimate; got 'hours'"):
+        format_duration(1.0, "hours")

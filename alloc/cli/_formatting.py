@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["fmt_ratio", "fmt_time", "metrics_row", "table_text"]
+__all__ = ["fmt_ratio", "metrics_row", "table_text"]
 
 
 def table_text(rows: list[list[str]], header: list[str]) -> str:
@@ -27,17 +27,6 @@ def table_text(rows: list[list[str]], header: list[str]) -> str:
     def line(r):
         return "  ".join(str(c).rjust(w) if i else str(c).ljust(w) for i, (c, w) in enumerate(zip(r, widths)))
     return "\n".join([line(header), line(["-" * w for w in widths])] + [line(r) for r in rows])
-
-
-def fmt_time(seconds: float) -> str:
-    """A duration in seconds as ``"12.3 µs"``, ``"4.5 ms"`` or ``"1.2 s"`` (3 significant digits); ``"-"`` when not finite."""
-    if not math.isfinite(seconds):
-        return "-"
-    if seconds < 1e-3:
-        return f"{seconds * 1e6:.3g} µs"
-    if seconds < 1:
-        return f"{seconds * 1e3:.3g} ms"
-    return f"{seconds:.3g} s"
 
 
 def fmt_ratio(x: float) -> str:

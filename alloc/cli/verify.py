@@ -5,13 +5,14 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from .._helpers import format_duration
 from ..errors import AllocError
 from ..rays import ALL_METHODS
 from ._args import seed_int, set_source_args
 from ._emit import Report, emit
 from ._execution import stage
 from ._files import ArraysFile, Figure, JsonFile
-from ._formatting import fmt_ratio, fmt_time, table_text
+from ._formatting import fmt_ratio, table_text
 from ._sets import input_record, set_from_args, set_units
 
 __all__ = ["FIGURES", "add_parser", "run"]
@@ -132,8 +133,8 @@ def _console(report, ams, source: str) -> list[str]:
                 name,
                 "reference" if name == report.reference else f"{rep.max_rel_err:.1e}",
                 str(s["n_over_tol"]),
-                fmt_time(rep.per_direction_s),
-                fmt_time(s["per_direction_s"]["median"]),
+                format_duration(rep.per_direction_s),
+                format_duration(s["per_direction_s"]["median"]),
                 fmt_ratio(rep.speedup_vs_scipy),
             ]
         )

@@ -24,7 +24,6 @@ __all__ = [
     "FIGURE_DPI",
     "closed_curve",
     "figure_or_new",
-    "format_seconds",
     "new_figure",
     "renderer_of",
     "save_figure",
@@ -168,32 +167,6 @@ def wrapped_suptitle(fig: FigureBase, title: str, *, fontsize: float = 11) -> Te
         width = int(width * 0.9)
         text.set_text("\n".join(textwrap.fill(line, width, break_on_hyphens=False, break_long_words=False) for line in lines))
     return text
-
-
-def format_seconds(seconds: float, *, digits: int = 3) -> str:
-    """A duration in the unit its magnitude calls for: ``"850 ns"``, ``"28.3 µs"``, ``"1.7 ms"``, ``"2.5 s"``.
-
-    Parameters
-    ----------
-    seconds : float
-        The duration [s]; non-finite or negative values are written as given.
-    digits : int
-        Significant digits (trailing zeros dropped).
-
-    Returns
-    -------
-    str
-    """
-    x = float(seconds)
-    if not np.isfinite(x) or x < 0:
-        return f"{x:g} s"
-    if x == 0:
-        return "0 s"
-    x = float(f"{x:.{digits}g}")  # round first, so 999.96e-6 becomes 1 ms, not 1e+03 µs
-    for unit, factor in (("s", 1.0), ("ms", 1e-3), ("µs", 1e-6), ("ns", 1e-9)):
-        if x >= factor * (1 - 1e-12) or unit == "ns":
-            return f"{x / factor:.{digits}g} {unit}"
-    raise AssertionError("unreachable")
 
 
 def closed_curve(scale: np.ndarray, directions: np.ndarray, factors: np.ndarray) -> np.ndarray:

@@ -13,8 +13,9 @@ from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
+from .._helpers import format_duration
 from ..errors import InputError
-from ._common import figure_or_new, format_seconds, save_figure, single_axes, wrapped_suptitle
+from ._common import figure_or_new, save_figure, single_axes, wrapped_suptitle
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -68,7 +69,7 @@ def _log_seconds_axis(ax: Axes, lo: float, hi: float) -> None:
     ax.set_xscale("log")
     decades = np.log10(hi) - np.log10(lo)
     ax.xaxis.set_major_locator(LogLocator(base=10, subs=(1.0,) if decades >= 3 else (1.0, 2.0, 5.0)))
-    ax.xaxis.set_major_formatter(FuncFormatter(lambda x, _pos: format_seconds(x)))
+    ax.xaxis.set_major_formatter(FuncFormatter(lambda x, _pos: format_duration(x)))
     ax.xaxis.set_minor_formatter(NullFormatter())
 
 
@@ -221,7 +222,7 @@ def draw_time_histogram(times: dict[str, np.ndarray], *, title: str, ax: Axes | 
     for i, ((name, t), tp) in enumerate(zip(times.items(), positive)):
         t = np.asarray(t, dtype=float)
         med = float(np.median(t)) if t.size else float("nan")
-        label = f"{name}: median {format_seconds(med)}, {t.size:,} calls"
+        label = f"{name}: median {format_duration(med)}, {t.size:,} calls"
         counts, _ = np.histogram(tp, bins=bins)
         ax.stairs(100.0 * counts / max(t.size, 1), bins, lw=1.5, color=method_colour(name, i), label=label)
     _log_seconds_axis(ax, bins[0], bins[-1])

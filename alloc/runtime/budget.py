@@ -13,6 +13,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 
+from .._helpers import format_duration
 from ..errors import InputError
 
 __all__ = ["DEFAULT_TIME_LIMIT_S", "calibrated_seconds", "require_time", "time_limit_s"]
@@ -61,14 +62,6 @@ def calibrated_seconds(work: Callable[[int], None], n_items: int, *, calibration
     return (time.perf_counter() - start) / c * n_items
 
 
-def _duration(seconds: float) -> str:
-    if seconds < 120:
-        return f"{seconds:.3g} s"
-    if seconds < 7200:
-        return f"{seconds / 60:.3g} min"
-    return f"{seconds / 3600:.3g} h"
-
-
 def require_time(what: str, seconds: float, *, how: str, advice: str, allowed: bool = False) -> None:
     """Refuse a run estimated to take longer than :func:`time_limit_s`, unless ``allowed``.
 
@@ -94,6 +87,6 @@ def require_time(what: str, seconds: float, *, how: str, advice: str, allowed: b
     if allowed or seconds <= limit:
         return
     raise InputError(
-        f"{what} would take about {_duration(seconds)} ({how}), more than the {_duration(limit)} alloc starts without "
+        f"{what} would take about {format_duration(seconds, 'estimate')} ({how}), more than the {format_duration(limit, 'estimate')} alloc starts without "
         f"being asked (ALLOC_TIME_LIMIT_S): {advice}"
     )

@@ -35,7 +35,6 @@ output, so a command's table and files are the same with or without progress.
 
 from __future__ import annotations
 
-import math
 import os
 import sys
 import time
@@ -43,35 +42,13 @@ from collections.abc import Callable
 from types import TracebackType
 from typing import IO, Any, Self
 
+from .._helpers import format_duration
 from ..errors import InputError
 
-__all__ = ["PROGRESS_MODES", "Stage", "format_seconds"]
+__all__ = ["PROGRESS_MODES", "Stage"]
 
 #: The values of :class:`Stage`'s ``mode``.
 PROGRESS_MODES: tuple[str, ...] = ("auto", "bar", "lines", "off")
-
-
-def format_seconds(seconds: float) -> str:
-    """An elapsed time for a progress line: ``"0.42 s"``, ``"31.4 s"``, ``"4 min 05 s"``, ``"1 h 02 min"``.
-
-    Parameters
-    ----------
-    seconds : float
-        Elapsed wall time [s], ``>= 0``.
-
-    Returns
-    -------
-    str
-    """
-    if not math.isfinite(seconds):
-        return "-"
-    if seconds < 60:
-        return f"{seconds:.3g} s"
-    minutes, sec = divmod(round(seconds), 60)
-    if minutes < 60:
-        return f"{minutes} min {sec:02d} s"
-    hours, minutes = divmod(minutes, 60)
-    return f"{hours} h {minutes:02d} min"
 
 
 class Stage:
@@ -217,7 +194,7 @@ class Stage:
             self._bar = None
         if self.mode == "lines" and done:
             self._write(f"alloc: {self.desc}: done, {self.count:,} {self.unit if self.count == 1 else self.units} "
-                        f"in {format_seconds(self.elapsed)}")
+                        f"in {format_duration(self.elapsed, 'clock')}")
 
     def _write(self, line: str) -> None:
         assert self._stream is not None

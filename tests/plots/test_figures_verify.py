@@ -16,8 +16,8 @@ from _figure_checks import LONG, artists, draw, overlaps, title_inside
 from numpy.testing import assert_allclose
 
 from alloc import plots
+from alloc._helpers import format_duration
 from alloc.errors import InputError
-from alloc.plots._common import format_seconds
 from alloc.plots.verify import method_colour
 
 # ---------------------------------------------------------------- time units
@@ -29,7 +29,7 @@ from alloc.plots.verify import method_colour
      (1e-4, "100 µs"), (12.345, "12.3 s")],
 )
 def test_format_seconds_picks_the_unit_by_magnitude(seconds, text):
-    assert format_seconds(seconds) == text
+    assert format_duration(seconds) == text
 
 
 # ---------------------------------------------------------------- verify_time.png

@@ -7,9 +7,10 @@ import itertools
 
 import pytest
 
+from alloc._helpers import format_duration
 from alloc.errors import InputError
 from alloc.runtime.executor import make_executor
-from alloc.runtime.progress import Stage, format_seconds
+from alloc.runtime.progress import Stage
 
 
 class Terminal(io.StringIO):
@@ -124,4 +125,4 @@ def test_bad_arguments_are_named(kwargs, pattern):
 
 @pytest.mark.parametrize("seconds,text", [(0.0123, "0.0123 s"), (31.44, "31.4 s"), (245.0, "4 min 05 s"), (3725.0, "1 h 02 min")])
 def test_format_seconds(seconds, text):
-    assert format_seconds(seconds) == text
+    assert format_duration(seconds, "clock") == text
