@@ -300,7 +300,7 @@ def test_lambda_is_in_units_of_the_direction_and_ends_on_the_boundary():
 def test_every_highs_based_method_runs_with_feasibility_tolerance_1e9():
     """README l. 108: all HiGHS-based methods run with primal/dual feasibility tolerance 1e-9."""
     from alloc.rays.lp import make_lp_solver
-    from alloc.rays.lp._common import HIGHS_FEASIBILITY_TOL
+    from alloc.rays.lp._packages import HIGHS_FEASIBILITY_TOL
     from alloc.rays.lp.cvxpy_backend import CvxpyHighsRaySolver
 
     assert HIGHS_FEASIBILITY_TOL == 1e-9
@@ -365,7 +365,8 @@ def test_a_solver_answer_short_of_the_proved_vertex_counts_within_1e6_only(metho
     the vertex they name is computed and reported, provided the solver's answer lies within 1e-6 of it
     (scaled units, 1e-6 (1 + t)); 2e-6 off is ``check_failed``."""
     from alloc.rays.lp import make_lp_solver
-    from alloc.rays.lp._common import SOLVER_TOL, RawAnswer
+    from alloc.rays.lp._backend import RawAnswer
+    from alloc.rays.lp._proof import SOLVER_TOL
 
     assert SOLVER_TOL == 1e-6
     B = np.random.default_rng(10).normal(size=(3, 8))

@@ -99,12 +99,12 @@ def test_each_shared_tolerance_has_one_definition():
     from alloc.controllability import containment, worst_direction
     from alloc.geometry import ams, kernels, triangles, zonotope
     from alloc.rays import geometric
-    from alloc.rays.lp import _common
+    from alloc.rays.lp import _proof, _scaled_lp
 
     assert triangles.FACING_TOL is _tolerances.FACING_TOL and worst_direction.FACING_TOL is _tolerances.FACING_TOL
-    assert triangles.RANK_TOL is zonotope.RANK_TOL is _common.RANK_TOL is _tolerances.RANK_TOL
+    assert triangles.RANK_TOL is zonotope.RANK_TOL is _scaled_lp.RANK_TOL is _tolerances.RANK_TOL
     assert triangles.ZERO_OFFSET_TOL is ams.ZERO_OFFSET_TOL is _tolerances.ZERO_OFFSET_TOL
-    assert geometric.LEAVE_TOL is _common.LEAVE_TOL is _tolerances.LEAVE_TOL
+    assert geometric.LEAVE_TOL is _proof.LEAVE_TOL is _tolerances.LEAVE_TOL
     assert ams.ORIGIN_TOL is triangles.ORIGIN_TOL is _tolerances.ORIGIN_TOL
     assert containment.SUPPORT_TOL is _tolerances.SUPPORT_TOL and zonotope.NORMAL_TOL is _tolerances.NORMAL_TOL
     for fn in (kernels.ray_scale_fused, kernels.ray_scale_tiled, zonotope.ray_scale_hrep):

@@ -44,7 +44,7 @@ case $group in
     mutate="alloc/rays/geometric.py alloc/rays/solve.py"
     tests="tests/rays/test_rays.py tests/rays/test_ray_values.py" ;;
   lp)
-    mutate="alloc/rays/lp/_common.py"
+    mutate="alloc/rays/lp/_problem.py alloc/rays/lp/_scaled_lp.py alloc/rays/lp/_proof.py alloc/rays/lp/_backend.py alloc/rays/lp/_packages.py"
     tests="tests/rays/test_lp_backends.py tests/rays/test_ray_values.py" ;;
   controllability)
     mutate="alloc/controllability/margins.py alloc/controllability/disturbance.py alloc/controllability/directions.py alloc/controllability/rms.py alloc/controllability/containment.py alloc/controllability/worst_direction.py alloc/controllability/studies.py alloc/controllability/sections.py"

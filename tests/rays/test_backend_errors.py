@@ -24,7 +24,7 @@ from alloc.cli import main
 from alloc.errors import AllocError, SolverFailedError
 from alloc.rays import solve_rays
 from alloc.rays.lp import make_lp_solver
-from alloc.rays.lp._common import solver_exception
+from alloc.rays.lp._backend import solver_exception
 
 DIRECTIONS = np.array([[1.0, 0.2, -0.3], [-0.4, 1.0, 0.5], [0.3, -0.6, 1.0]])
 

@@ -18,7 +18,7 @@ from alloc import AttainableMomentSet, direct_allocation, solve_rays
 from alloc.rays import lp as lp_package
 from alloc.rays.exact import exact_rays
 from alloc.rays.lp import available_lp_methods
-from alloc.rays.lp._common import RawAnswer
+from alloc.rays.lp._backend import RawAnswer
 from alloc.rays.lp.highs import HighsRaySolver
 from alloc.rays.verify import verify
 

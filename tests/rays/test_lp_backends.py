@@ -10,7 +10,7 @@ import pytest
 
 from alloc.errors import SolverUnavailableError, UnknownMethodError
 from alloc.rays.lp import LP_METHODS, LPSolution, available_lp_methods, make_lp_solver
-from alloc.rays.lp._common import RayProblem, check_solution
+from alloc.rays.lp._problem import RayProblem, check_solution
 
 AVAILABLE = available_lp_methods()
 HIGHS_BASED = [m for m in ("lp:highs", "cvxpy:HIGHS", "scipy") if m in AVAILABLE]
@@ -222,7 +222,7 @@ def test_missing_package(monkeypatch: pytest.MonkeyPatch, module: str, method: s
 
 def test_optimality_certificate_rejects_a_feasible_but_suboptimal_answer() -> None:
     """A feasible (u, λ) below the optimum is not 'optimal' once the duals are checked; the optimum passes."""
-    from alloc.rays.lp._common import dual_bound
+    from alloc.rays.lp._problem import dual_bound
 
     ams = make_set(np.eye(3), -np.ones(3), np.ones(3), np.zeros(3))
     problem = RayProblem(ams)

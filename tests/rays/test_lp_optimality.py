@@ -23,7 +23,9 @@ import alloc
 from alloc import AttainableMomentSet
 from alloc.rays import solve_rays
 from alloc.rays.lp import available_lp_methods, make_lp_solver
-from alloc.rays.lp._common import OPTIMALITY_RTOL, RawAnswer, scaled_dual_bound
+from alloc.rays.lp._backend import RawAnswer
+from alloc.rays.lp._problem import OPTIMALITY_RTOL
+from alloc.rays.lp._proof import scaled_dual_bound
 
 AVAILABLE = available_lp_methods()
 #: Each backend's own status for an optimal answer (what a faked answer carries).

@@ -15,15 +15,8 @@ from numpy.testing import assert_allclose
 
 from alloc import AttainableMomentSet, boundary_scale, solve_rays
 from alloc.rays.geometric import hrep_scale
-from alloc.rays.lp._common import (
-    CHECK_RTOL,
-    LAM_CLAMP,
-    RayProblem,
-    check_solution,
-    dual_bound,
-    failed_solution,
-    importable,
-)
+from alloc.rays.lp._packages import importable
+from alloc.rays.lp._problem import CHECK_RTOL, LAM_CLAMP, RayProblem, check_solution, dual_bound, failed_solution
 
 
 def _plane_set():
@@ -307,7 +300,7 @@ def test_optimality_tolerance_is_relative_to_the_direction_length():
 # ------------------------------------------------------------------------- packages
 def test_missing_package_messages_name_what_to_install():
     from alloc.errors import SolverUnavailableError
-    from alloc.rays.lp._common import require_package
+    from alloc.rays.lp._packages import require_package
 
     with pytest.raises(SolverUnavailableError) as err:
         require_package("no_such_module_xyz", "lp:x")
@@ -320,7 +313,7 @@ def test_missing_package_messages_name_what_to_install():
 
 def test_as_direction_returns_float64_and_checks_the_length():
     from alloc.errors import ShapeError
-    from alloc.rays.lp._common import as_direction
+    from alloc.rays.lp._problem import as_direction
 
     p = _cube_problem()
     d = as_direction(p, [1, 0, 0])
@@ -333,7 +326,7 @@ def test_backend_defaults_and_its_one_solve_path():
     """A backend warm-starts by default, names its pip package when missing, maps an unknown solver status to
     "failed" and keeps the solver's message."""
     from alloc.errors import SolverUnavailableError
-    from alloc.rays.lp._common import LPRayBackend, RawAnswer
+    from alloc.rays.lp._backend import LPRayBackend, RawAnswer
 
     class Echo(LPRayBackend):
         method, package = "lp:echo", "numpy"
@@ -363,7 +356,7 @@ def test_backend_defaults_and_its_one_solve_path():
 
 def test_quiet_highs_turns_output_off_and_restores_stdout_and_stderr(capfd):
     highspy = pytest.importorskip("highspy")
-    from alloc.rays.lp._common import quiet_highs
+    from alloc.rays.lp._packages import quiet_highs
 
     h = quiet_highs(highspy)
     flag = h.getOptionValue("output_flag")

@@ -6,16 +6,16 @@ direction ``d``, every backend solves::
     maximise lam  subject to  B u - lam d = origin,  u_min <= u <= u_max,  lam >= 0
 
 so ``origin + lam d`` is on the boundary of the set -- always in the one
-equilibrated form of :class:`~alloc.rays.lp._common.ScaledRayLP` (unit box,
+equilibrated form of :class:`~alloc.rays.lp._scaled_lp.ScaledRayLP` (unit box,
 rows of unit size, unit direction, power-of-two scales mapped back exactly),
 whatever the magnitudes.  A backend is built once per set
 (:func:`make_lp_solver`) and called once per direction (``solver.solve(d)``);
 its answer is proved optimal from the solver's duals before it is reported
-(:meth:`~alloc.rays.lp._common.ScaledRayLP.certify`) and re-checked in the
-caller's units (:func:`~alloc.rays.lp._common.check_solution`).
+(:meth:`~alloc.rays.lp._proof.RayProof.certify`) and re-checked in the
+caller's units (:func:`~alloc.rays.lp._problem.check_solution`).
 
 Adding a solver: write one module with a subclass of
-:class:`~alloc.rays.lp._common.LPRayBackend` that declares ``method``,
+:class:`~alloc.rays.lp._backend.LPRayBackend` that declares ``method``,
 ``package`` and ``STATUS_MAP`` and implements ``_build(module, lp)`` (``lp`` a
 ``ScaledRayLP``: ``G z - t d_hat = c``, ``-1 <= z <= 1``, ``t >= 0``) and
 ``_run(d_hat) -> RawAnswer`` (the scaled point ``z``, ``t`` and the
@@ -30,7 +30,8 @@ import importlib
 
 from ...errors import UnknownMethodError
 from ..methods import METHODS, method_names
-from ._common import LPRaySolver, LPSolution, SetData
+from ._backend import LPRaySolver
+from ._problem import LPSolution, SetData
 
 __all__ = ["LP_METHODS", "LPRaySolver", "LPSolution", "SetData", "available_lp_methods", "make_lp_solver"]
 

@@ -1,6 +1,6 @@
 """Ray LP answers from an origin on the boundary of the set: solved exactly, certified, or refused.
 
-The duals prove an LP answer optimal to rounding (:meth:`~._common.ScaledRayLP.certify`),
+The duals prove an LP answer optimal to rounding (:meth:`~._proof.RayProof.certify`),
 but from an origin on a vertex, edge or facet of the set rounding is not
 small: a direction along a face through the origin is pushed by the solver's
 feasibility tolerance (1e-9) to either side of it, and λ jumps between 0 and
@@ -14,7 +14,7 @@ solver even calls the feasible LP infeasible.  So (:meth:`BoundaryReview.review`
   (:func:`~alloc.rays.exact.within_tolerance`), or any status but
   ``"unbounded"``, is replaced by the exact λ, with the effector commands of
   the attainable point nearest ``origin + λ d`` (one LP), checked as every
-  answer is (:func:`~._common.check_solution`);
+  answer is (:func:`~._problem.check_solution`);
 * any other set: λ = 0 (and ``"infeasible"``, the origin being in the set)
   is accepted only with a certificate that the direction leaves the set at
   the origin -- multipliers ``y`` of a face through the origin that the
@@ -35,17 +35,10 @@ import numpy as np
 
 from ..exact import ROUNDING_FLOOR, ExactRays, exact_near_boundary, within_tolerance
 from ..methods import EXACT_TOL
-from ._common import (
-    LPSolution,
-    RayProblem,
-    ScaledRayLP,
-    SetData,
-    check_solution,
-    failed_solution,
-    nearest_attainable,
-)
+from ._problem import LPSolution, RayProblem, SetData, check_solution, failed_solution
+from ._scaled_lp import ScaledRayLP
 
-__all__ = ["BoundaryReview", "set_size"]
+__all__ = ["BoundaryReview", "nearest_attainable", "set_size"]
 
 _EPS = float(np.finfo(np.float64).eps)
 
@@ -191,3 +184,36 @@ class BoundaryReview:
         why = ("no face through the origin faces it" if not math.isfinite(bound)
                else f"a face through it bounds λ by {bound:.3g} only, above the rounding floor {floor:.3g}")
         return failed_solution(p, "check_failed", f"origin on the boundary and λ = 0 is not proved: {why} ({said})")
+
+
+def nearest_attainable(p: RayProblem, target: np.ndarray | None = None) -> tuple[np.ndarray, float]:
+    """The box point u whose B u is nearest ``target`` (default the origin; max-norm, one LP) and that distance relative to the set's size.
+
+    Parameters
+    ----------
+    p : RayProblem
+    target : numpy.ndarray, shape (k,), optional
+        The point, in the caller's units.
+
+    Returns
+    -------
+    u : numpy.ndarray, shape (m,)
+        NaN-filled when the LP failed.
+    gap : float
+        ``max|B u - target| / scale_ref`` (inf when the LP failed).
+    """
+    from scipy.optimize import linprog
+
+    k, m = p.k, p.m
+    scale = p.scale_ref
+    # min s  s.t.  -s <= (B u - target)_i / scale <= s,  u_min <= u <= u_max
+    c = np.zeros(m + 1)
+    c[-1] = 1.0
+    Bs = p.B / scale
+    o = (p.origin if target is None else target) / scale
+    A = np.vstack([np.hstack([Bs, -np.ones((k, 1))]), np.hstack([-Bs, -np.ones((k, 1))])])
+    b = np.concatenate([o, -o])
+    res = linprog(c, A_ub=A, b_ub=b, bounds=[*zip(p.u_min, p.u_max), (0, None)], method="highs")
+    if res.status != 0:
+        return np.full(m, np.nan), float("inf")
+    return np.clip(res.x[:m], p.u_min, p.u_max), float(res.x[-1])

@@ -1,7 +1,7 @@
 """The ``"lp:clarabel"`` backend: one persistent Clarabel interior-point solver per set.
 
 Clarabel solves ``min q'x  s.t.  A x + s = b,  s in K``.  The LP is the scaled
-ray LP of :class:`~alloc.rays.lp._common.ScaledRayLP` (``G z - t d_hat = c``,
+ray LP of :class:`~alloc.rays.lp._scaled_lp.ScaledRayLP` (``G z - t d_hat = c``,
 ``-1 <= z <= 1``, ``t >= 0``; rows of unit size, unit box, unit direction).
 With ``x = (z, t)``::
 
@@ -31,7 +31,7 @@ status ``"failed"``, as does a solver status other than ``Solved``/
 ``AlmostSolved`` and the infeasibility ones (e.g. ``NumericalError``,
 ``MaxIterations``); a Rust panic (``PanicException``, a ``BaseException``)
 raises :class:`~alloc.errors.SolverFailedError`, since the solver's state
-cannot be trusted after it (:func:`~alloc.rays.lp._common.solver_exception`).
+cannot be trusted after it (:func:`~alloc.rays.lp._backend.solver_exception`).
 """
 
 from __future__ import annotations
@@ -41,7 +41,8 @@ from typing import ClassVar
 
 import numpy as np
 
-from ._common import LPRayBackend, RawAnswer, ScaledRayLP, solver_exception, solver_failed
+from ._backend import LPRayBackend, RawAnswer, solver_exception, solver_failed
+from ._scaled_lp import ScaledRayLP
 
 __all__ = ["CLARABEL_TOL", "ClarabelRaySolver"]
 

@@ -1,6 +1,6 @@
 """The ``"cvxpy:HIGHS"`` and ``"cvxpy:CLARABEL"`` backends: one DPP cvxpy problem per set.
 
-The problem is the scaled ray LP of :class:`~alloc.rays.lp._common.ScaledRayLP`
+The problem is the scaled ray LP of :class:`~alloc.rays.lp._scaled_lp.ScaledRayLP`
 with the scaled direction a ``cvxpy.Parameter(k)``::
 
     maximise t  s.t.  G z - t d_hat == c,  -1 <= z <= 1,  t >= 0
@@ -21,7 +21,7 @@ error), ``ValueError`` (e.g. "Cannot unpack invalid solution" for a status
 cvxpy does not know), ``RuntimeError`` or Clarabel's bare ``Exception`` gives
 that direction the status ``"failed"`` (the problem's stale status and values
 are not read); anything else is mapped by
-:func:`~alloc.rays.lp._common.solver_exception`.
+:func:`~alloc.rays.lp._backend.solver_exception`.
 """
 
 from __future__ import annotations
@@ -32,17 +32,10 @@ from typing import Any, ClassVar
 import numpy as np
 
 from ...errors import SolverUnavailableError
-from ._common import (
-    HIGHS_FEASIBILITY_TOL,
-    LPRayBackend,
-    RawAnswer,
-    ScaledRayLP,
-    SetData,
-    quiet_highs,
-    require_package,
-    solver_exception,
-    solver_failed,
-)
+from ._backend import LPRayBackend, RawAnswer, solver_exception, solver_failed
+from ._packages import HIGHS_FEASIBILITY_TOL, quiet_highs, require_package
+from ._problem import SetData
+from ._scaled_lp import ScaledRayLP
 
 __all__ = ["CvxpyClarabelRaySolver", "CvxpyHighsRaySolver", "CvxpyRaySolver"]
 

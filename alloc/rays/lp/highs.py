@@ -1,6 +1,6 @@
 """The ``"lp:highs"`` backend: one persistent HiGHS model per set, driven through highspy.
 
-The model is the scaled ray LP of :class:`~alloc.rays.lp._common.ScaledRayLP`:
+The model is the scaled ray LP of :class:`~alloc.rays.lp._scaled_lp.ScaledRayLP`:
 columns ``(z_1..z_m, t)`` with ``-1 <= z <= 1``, ``t >= 0``, and ``k``
 equality rows ``G z - t d_hat = c``; the objective is ``min -t``.  Only the
 ``k`` coefficients of the ``t`` column change between directions
@@ -9,12 +9,12 @@ equality rows ``G z - t d_hat = c``; the objective is ``min -t``.  Only the
 certificate (any sign convention is accepted there).
 
 Failures: ``passModel`` returning ``kError`` (or raising: see
-:class:`~alloc.rays.lp._common.LPRayBackend`) is a model-level failure,
+:class:`~alloc.rays.lp._backend.LPRayBackend`) is a model-level failure,
 :class:`~alloc.errors.SolverFailedError`.  Per direction,
 ``changeCoeff`` or ``run`` returning ``kError``, or highspy raising a
 ``RuntimeError``/``ValueError`` (a C++ exception), gives that direction the
 status ``"failed"``; other exceptions are mapped by
-:func:`~alloc.rays.lp._common.solver_exception`.
+:func:`~alloc.rays.lp._backend.solver_exception`.
 """
 
 from __future__ import annotations
@@ -24,15 +24,9 @@ from typing import ClassVar
 
 import numpy as np
 
-from ._common import (
-    HIGHS_FEASIBILITY_TOL,
-    LPRayBackend,
-    RawAnswer,
-    ScaledRayLP,
-    quiet_highs,
-    solver_exception,
-    solver_failed,
-)
+from ._backend import LPRayBackend, RawAnswer, solver_exception, solver_failed
+from ._packages import HIGHS_FEASIBILITY_TOL, quiet_highs
+from ._scaled_lp import ScaledRayLP
 
 __all__ = ["HighsRaySolver"]
 

@@ -1,7 +1,7 @@
 """The ``"scipy"`` backend: ``scipy.optimize.linprog(method="highs")``, built afresh per direction.
 
 The baseline a user would write, on the scaled ray LP of
-:class:`~alloc.rays.lp._common.ScaledRayLP`: variables ``x = (z, t)``,
+:class:`~alloc.rays.lp._scaled_lp.ScaledRayLP`: variables ``x = (z, t)``,
 objective ``(0, ..., 0, -1)``, ``A_eq = [G, -d_hat]``, ``b_eq = c`` and bounds
 ``-1 <= z <= 1``, ``t >= 0``.  The optimality certificate is
 ``res.eqlin.marginals`` (HiGHS's row duals as linprog reports them, any sign).
@@ -11,7 +11,7 @@ Failures: ``linprog`` raising ``ValueError`` or ``RuntimeError`` (or returning a
 status other than 0, 2, 3, e.g. 4 "numerical difficulties") gives that
 direction the status ``"failed"``; another exception (``TypeError`` from an
 incompatible scipy, ...) raises :class:`~alloc.errors.SolverFailedError`
-(:func:`~alloc.rays.lp._common.solver_exception`).
+(:func:`~alloc.rays.lp._backend.solver_exception`).
 """
 
 from __future__ import annotations
@@ -21,7 +21,9 @@ from typing import ClassVar
 
 import numpy as np
 
-from ._common import HIGHS_FEASIBILITY_TOL, LPRayBackend, RawAnswer, ScaledRayLP, solver_exception
+from ._backend import LPRayBackend, RawAnswer, solver_exception
+from ._packages import HIGHS_FEASIBILITY_TOL
+from ._scaled_lp import ScaledRayLP
 
 __all__ = ["ScipyRaySolver"]
 
