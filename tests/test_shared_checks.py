@@ -97,12 +97,12 @@ def test_each_shared_tolerance_has_one_definition():
 
     import alloc
     from alloc.controllability import containment, worst_direction
-    from alloc.geometry import ams, kernels, triangles, zonotope
+    from alloc.geometry import ams, kernels, triangles, triangulation, zonotope
     from alloc.rays import geometric
     from alloc.rays.lp import _proof, _scaled_lp
 
     assert triangles.FACING_TOL is _tolerances.FACING_TOL and worst_direction.FACING_TOL is _tolerances.FACING_TOL
-    assert triangles.RANK_TOL is zonotope.RANK_TOL is _scaled_lp.RANK_TOL is _tolerances.RANK_TOL
+    assert triangulation.RANK_TOL is zonotope.RANK_TOL is _scaled_lp.RANK_TOL is _tolerances.RANK_TOL
     assert triangles.ZERO_OFFSET_TOL is ams.ZERO_OFFSET_TOL is _tolerances.ZERO_OFFSET_TOL
     assert geometric.LEAVE_TOL is _proof.LEAVE_TOL is _tolerances.LEAVE_TOL
     assert ams.ORIGIN_TOL is triangles.ORIGIN_TOL is _tolerances.ORIGIN_TOL

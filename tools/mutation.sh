@@ -38,7 +38,7 @@ children=${MUTMUT_CHILDREN:-2}
 
 case $group in
   geometry)
-    mutate="alloc/geometry/zonotope.py alloc/geometry/ams.py alloc/geometry/hull.py alloc/geometry/triangles.py alloc/geometry/kernels.py"
+    mutate="alloc/geometry/zonotope.py alloc/geometry/ams.py alloc/geometry/hull.py alloc/geometry/triangles.py alloc/geometry/triangulation.py alloc/geometry/kernels.py"
     tests="tests/geometry/test_ams.py tests/geometry/test_kernels.py tests/geometry/test_triangles_paper.py tests/geometry/test_geometry_values.py tests/geometry/test_triangles_mutants.py tests/geometry/test_zonotope_construction.py" ;;
   rays)
     mutate="alloc/rays/geometric.py alloc/rays/solve.py"

@@ -29,6 +29,7 @@ from alloc.errors import (
 )
 from alloc.geometry import AttainableMomentSet, uniform_directions
 from alloc.geometry import triangles as pt
+from alloc.geometry import triangulation as tg
 from alloc.rays import boundary_scale
 
 
@@ -176,7 +177,7 @@ def test_box_corners_are_every_corner_once():
     for m in range(1, 6):
         lo = -np.arange(1.0, m + 1)
         hi = 10.0 * np.arange(1.0, m + 1)
-        corners = pt._box_corners(lo, hi)
+        corners = tg._box_corners(lo, hi)
         assert corners.shape == (2**m, m)
         assert np.all((corners == lo) | (corners == hi))
         assert np.unique(corners, axis=0).shape[0] == 2**m
@@ -187,9 +188,9 @@ def test_minkowski_points_are_exactly_the_vertices():
     for m in (4, 6, 9):
         ams = random_set(3, m, seed=30 + m)
         G, c = ams.generators, ams.centre
-        pts = pt._minkowski_points(G, c)
+        pts = tg._minkowski_points(G, c)
         assert pts.shape == (m * (m - 1) + 2, 3)
-        corners = pt._box_corners(ams.u_min, ams.u_max) @ ams.B.T
+        corners = tg._box_corners(ams.u_min, ams.u_max) @ ams.B.T
         ref = corners[ConvexHull(corners).vertices]
         # Each Minkowski vertex is a box corner to rounding, and every hull vertex is found.
         dist = np.linalg.norm(pts[:, None, :] - ref[None, :, :], axis=2)
@@ -207,7 +208,7 @@ def test_minkowski_points_skip_zero_generators_and_keep_the_rest():
         ]
     )
     c = np.array([0.1, -0.2, 0.3])
-    pts = pt._minkowski_points(G, c)
+    pts = tg._minkowski_points(G, c)
     signs = np.array(np.meshgrid(*[[-1.0, 1.0]] * 6, indexing="ij")).reshape(6, -1).T
     corners = c + signs @ G.T
     ref = np.unique(np.round(corners[ConvexHull(corners).vertices], 12), axis=0)
@@ -251,7 +252,7 @@ def test_a_qhull_failure_is_one_line_naming_the_points(monkeypatch, message, exp
     monkeypatch.setattr(scipy.spatial, "ConvexHull", failing_hull)
     G = np.array([[1.0, 0, 0, 0.3], [0, 1.0, 0, 0.4], [0, 0, 1.0, 0.5]])
     with pytest.raises(AllocError) as info:
-        pt._minkowski_points(G, np.zeros(3))
+        tg._minkowski_points(G, np.zeros(3))
     assert str(info.value) == f"qhull failed on 16 points of the set: {expected}"
     with pytest.raises(AllocError) as info:
         pt.hull_triangles(G, -np.ones(4), np.ones(4), vertices="corners")
@@ -512,7 +513,7 @@ def test_heights_are_twice_the_area_over_the_longest_edge_whichever_edge_it_is()
             [[1.0, 2.0, 3.0], [1.0, 2.0, 3.0], [1.0, 2.0, 3.0]],  # a point
         ]
     )
-    normals, heights = pt._stable_normals(tris)
+    normals, heights = tg._stable_normals(tris)
     assert_allclose(heights, [2.4, 2.4, 2.4, 0.0], rtol=1e-15, atol=0)
     assert_allclose(normals[:3], [[0, 0, -1.0], [0, 0, 1.0], [0, 0, 1.0]], atol=1e-16)
 
@@ -623,13 +624,13 @@ def test_vertices_auto_is_corners_up_to_12_effectors_and_minkowski_above():
     """The triangles' vertices are bit for bit the points of the source: the mapped corners B u (m = 12), the
     Minkowski sums (m = 13, and vertices='minkowski'), the set's closed-form vertices (vertices='ams')."""
     ams = random_set(3, 12, seed=1)
-    corners = pt._box_corners(ams.u_min, ams.u_max) @ ams.B.T - ams.origin
+    corners = tg._box_corners(ams.u_min, ams.u_max) @ ams.B.T - ams.origin
     auto = tris_of(ams)
     assert _vertex_rows(auto) <= {tuple(v) for v in corners}
     assert np.array_equal(auto, tris_of(ams, vertices="corners"))
     ams = random_set(3, 13, seed=1)
     mink = {
-        tuple(v) for v in pt._minkowski_points(ams.generators, ams.centre) - ams.origin
+        tuple(v) for v in tg._minkowski_points(ams.generators, ams.centre) - ams.origin
     }
     closed = {tuple(v) for v in np.asarray(ams.vertices) - ams.origin}
     assert (
@@ -639,7 +640,7 @@ def test_vertices_auto_is_corners_up_to_12_effectors_and_minkowski_above():
     assert _vertex_rows(tris_of(ams, vertices="minkowski")) == mink
     assert _vertex_rows(tris_of(ams, vertices="ams")) == closed
     assert _vertex_rows(tris_of(ams, vertices="corners")) <= {
-        tuple(v) for v in pt._box_corners(ams.u_min, ams.u_max) @ ams.B.T - ams.origin
+        tuple(v) for v in tg._box_corners(ams.u_min, ams.u_max) @ ams.B.T - ams.origin
     }
 
 
@@ -689,7 +690,7 @@ def test_sliver_triangles_above_the_degenerate_tolerance_are_kept():
     for unit in (1.0, 1e-3):
         tris = pt.hull_triangles(unit * B, -np.ones(5), np.ones(5))
         assert tris.shape == (40, 3, 3), unit
-        _, heights = pt._stable_normals(tris)
+        _, heights = tg._stable_normals(tris)
         scale = np.max(np.linalg.norm(tris, axis=2))
         assert 1e-13 * scale < np.min(heights) < 2e-13 * scale
 

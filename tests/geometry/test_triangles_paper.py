@@ -26,6 +26,7 @@ from alloc.errors import (
 )
 from alloc.geometry import AttainableMomentSet, uniform_directions
 from alloc.geometry import triangles as pt
+from alloc.geometry import triangulation as tg
 from alloc.rays import boundary_scale
 
 #: Relative agreement required with the closed-form H-representation solver (brief: 1e-12).
@@ -162,7 +163,7 @@ def test_triangles_are_outward_and_support_every_corner():
     n /= np.linalg.norm(n, axis=1)[:, None]
     offsets = np.einsum("ij,ij->i", n, tris[:, 0])
     assert np.all(offsets > 0)
-    corners = pt._box_corners(ams.u_min, ams.u_max) @ ams.B.T - ams.origin
+    corners = tg._box_corners(ams.u_min, ams.u_max) @ ams.B.T - ams.origin
     assert np.max(corners @ n.T - offsets) <= 1e-13 * ams.size
 
 
@@ -489,7 +490,7 @@ def test_paper_triangles_scale_caches_on_the_set():
 def _case(m: int, seed: int) -> tuple[AttainableMomentSet, np.ndarray, np.ndarray]:
     ams = random_set(3, m, seed=seed)
     tris = tris_of(ams)
-    hull = ConvexHull(pt._box_corners(ams.u_min, ams.u_max) @ ams.B.T - ams.origin)
+    hull = ConvexHull(tg._box_corners(ams.u_min, ams.u_max) @ ams.B.T - ams.origin)
     return ams, tris, hull.equations
 
 
