@@ -68,7 +68,7 @@ import numpy as np
 from scipy.special import expit
 
 from ..errors import InputError
-from .plant import Body, LiftingSurface, Plant
+from .plant_model import Body, LiftingSurface, Plant
 
 __all__ = [
     "CROSSFLOW_DRAG_COEFFICIENT",

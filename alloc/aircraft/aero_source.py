@@ -51,7 +51,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..errors import DataFileError, InputError
-from .plant import Plant
+from .plant_model import Plant
 from .trim import AeroModel, NoAero
 
 if TYPE_CHECKING:

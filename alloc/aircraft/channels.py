@@ -12,7 +12,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from ..errors import InputError
-from .plant import Plant
+from .plant_model import Plant
 
 __all__ = ["CHANNELS", "check_channels", "hover_point", "to_channels"]
 

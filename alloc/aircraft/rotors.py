@@ -21,7 +21,7 @@ from ..errors import ShapeError
 from ..geometry.ams import AttainableMomentSet
 from .channels import CHANNELS, check_channels, hover_point, to_channels
 from .frames import cross_rows
-from .plant import Plant
+from .plant_model import Plant
 
 __all__ = [
     "FORCE_MOMENT_ROWS",

@@ -47,7 +47,7 @@ from .._validate import as_count
 from ..errors import DataFileError, InputError
 from ..runtime.files import AtomicWriter
 from .aero import BuildUpModel, coefficient_parameters, validate_flow_angles
-from .plant import Plant
+from .plant_model import Plant
 
 __all__ = [
     "COEFFICIENTS",

@@ -24,7 +24,7 @@ import numpy as np
 
 from ..errors import InputError
 from .frames import body_from_control, flow_angles, gravity_body
-from .plant import Plant
+from .plant_model import Plant
 
 __all__ = ["TRIM_STATUSES", "AeroModel", "NoAero", "TrimResult", "aero_forces_moments", "default_aero_model", "thrust_limits", "trim"]
 
