@@ -20,13 +20,8 @@ import numpy as np
 import pytest
 
 from alloc.errors import AllocError, DependencyUnavailableError, InputError, SolverUnavailableError, WorkerLostError
-from alloc.runtime.executor import (
-    EXECUTOR_KINDS,
-    Executor,
-    ExecutorClosedError,
-    _chunk_bounds,
-    make_executor,
-)
+from alloc.runtime.executor import EXECUTOR_KINDS, Executor, ExecutorClosedError, make_executor
+from alloc.runtime.executor_base import _chunk_bounds
 
 SPECTRAL_NORM = functools.partial(np.linalg.norm, ord=2)  # an SVD per item
 SQUARE = functools.partial(np.linalg.matrix_power, n=2)  # a BLAS matmul on the item itself
@@ -321,9 +316,9 @@ def test_dask_external_scheduler(dask_executor):
 def test_dask_unreachable_scheduler(monkeypatch):
     dask = pytest.importorskip("dask")
     pytest.importorskip("distributed")
-    import alloc.runtime.executor as executor_module
+    import alloc.runtime.dask_executor as dask_module
 
-    monkeypatch.setattr(executor_module, "SCHEDULER_TIMEOUT_S", 0.5)  # the message, not the 10 s wait
+    monkeypatch.setattr(dask_module, "SCHEDULER_TIMEOUT_S", 0.5)  # the message, not the 10 s wait
     with dask.config.set({"distributed.comm.timeouts.connect": "0.5s"}):
         with pytest.raises(InputError, match="cannot connect to the dask scheduler"):
             make_executor("dask", scheduler="tcp://127.0.0.1:9")
