@@ -38,13 +38,13 @@ children=${MUTMUT_CHILDREN:-2}
 
 case $group in
   geometry)
-    mutate="alloc/geometry/zonotope.py alloc/geometry/ams.py alloc/geometry/hull.py alloc/geometry/triangles.py alloc/geometry/kernels.py"
+    mutate="alloc/geometry/zonotope.py alloc/geometry/ams.py alloc/geometry/hull.py alloc/geometry/triangles.py alloc/geometry/triangulation.py alloc/geometry/kernels.py"
     tests="tests/geometry/test_ams.py tests/geometry/test_kernels.py tests/geometry/test_triangles_paper.py tests/geometry/test_geometry_values.py tests/geometry/test_triangles_mutants.py tests/geometry/test_zonotope_construction.py" ;;
   rays)
     mutate="alloc/rays/geometric.py alloc/rays/solve.py"
     tests="tests/rays/test_rays.py tests/rays/test_ray_values.py" ;;
   lp)
-    mutate="alloc/rays/lp/_common.py"
+    mutate="alloc/rays/lp/_problem.py alloc/rays/lp/_scaled_lp.py alloc/rays/lp/_proof.py alloc/rays/lp/_backend.py alloc/rays/lp/_packages.py"
     tests="tests/rays/test_lp_backends.py tests/rays/test_ray_values.py" ;;
   controllability)
     mutate="alloc/controllability/margins.py alloc/controllability/disturbance.py alloc/controllability/directions.py alloc/controllability/rms.py alloc/controllability/containment.py alloc/controllability/worst_direction.py alloc/controllability/studies.py alloc/controllability/sections.py"
