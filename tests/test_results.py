@@ -94,7 +94,7 @@ def test_status_vocabulary_is_one():
     from alloc.aircraft.trim import TRIM_STATUSES
     from alloc.allocation.result import STATUSES as ALLOCATOR_STATUSES
     from alloc.controllability.verdicts import Verdict
-    from alloc.rays.lp._common import STATUSES as LP_STATUSES
+    from alloc.rays.lp._problem import STATUSES as LP_STATUSES
 
     for kind in (LP_STATUSES, ALLOCATOR_STATUSES, TRIM_STATUSES, ("scaled",)):
         assert set(kind) <= set(STATUS_MEANINGS), set(kind) - set(STATUS_MEANINGS)
