@@ -14,10 +14,16 @@ import numpy as np
 from ..errors import InputError
 from .plant_model import Plant
 
-__all__ = ["CHANNELS", "check_channels", "hover_point", "to_channels"]
+__all__ = ["CHANNELS", "CHANNEL_UNITS", "ROTOR_INPUT_UNIT", "check_channels", "hover_point", "to_channels"]
 
 #: Every channel, in the papers' order.
 CHANNELS: tuple[str, ...] = ("n_z", "p_dot", "q_dot", "r_dot")
+
+#: The SI unit of each channel (``n_z`` is a load factor, thrust / (m g)); a plant's hover AMS carries them.
+CHANNEL_UNITS: dict[str, str] = {"n_z": "1", "p_dot": "rad/s^2", "q_dot": "rad/s^2", "r_dot": "rad/s^2"}
+
+#: The unit of a rotor input u = omega^2 of a plant's AMS.
+ROTOR_INPUT_UNIT = "rad^2/s^2 (u = omega^2)"
 
 
 def check_channels(channels: Sequence[str]) -> tuple[str, ...]:

@@ -19,7 +19,7 @@ import numpy as np
 from .._validate import as_vector
 from ..errors import ShapeError
 from ..geometry.ams import AttainableMomentSet
-from .channels import CHANNELS, check_channels, hover_point, to_channels
+from .channels import CHANNEL_UNITS, CHANNELS, ROTOR_INPUT_UNIT, check_channels, hover_point, to_channels
 from .frames import cross_rows
 from .plant_model import Plant
 
@@ -237,7 +237,8 @@ def hover_ams(plant: Plant, tilts: object = None, channels: Sequence[str] = CHAN
     -------
     AttainableMomentSet
         Of ``B u`` with ``B`` from :func:`effectiveness_matrix`, in ``n_z`` [1]
-        and rad/s², origin at the hover point in these channels.
+        and rad/s², origin at the hover point in these channels; it carries
+        the channel names and their units (and ``"u"``'s, rad²/s²).
 
     Raises
     ------
@@ -246,4 +247,5 @@ def hover_ams(plant: Plant, tilts: object = None, channels: Sequence[str] = CHAN
     """
     chosen = check_channels(channels)
     B = effectiveness_matrix(plant, tilts, chosen)
-    return AttainableMomentSet(B, plant.u_min, plant.u_max, origin=hover_point(chosen))
+    units = {c: CHANNEL_UNITS[c] for c in chosen} | {"u": ROTOR_INPUT_UNIT}
+    return AttainableMomentSet(B, plant.u_min, plant.u_max, origin=hover_point(chosen), channels=chosen, units=units)

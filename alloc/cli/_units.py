@@ -4,13 +4,9 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 
+from ..aircraft.channels import CHANNEL_UNITS, ROTOR_INPUT_UNIT
+
 __all__ = ["CHANNEL_UNITS", "REPORT_UNITS_NOTE", "ROTOR_INPUT_UNIT", "units_field"]
-
-#: The unit of each channel in every file alloc writes (SI; ``n_z`` is a load factor, thrust / (m g)).
-CHANNEL_UNITS: dict[str, str] = {"n_z": "1", "p_dot": "rad/s^2", "q_dot": "rad/s^2", "r_dot": "rad/s^2"}
-
-#: The unit of a rotor input u = omega^2 of a plant's AMS.
-ROTOR_INPUT_UNIT = "rad^2/s^2 (u = omega^2)"
 
 #: What the units of an analysis report (rms, failures, uncertainty, optimize) cover.
 REPORT_UNITS_NOTE = ("the requirements' scales and maneuver, points, directions and accelerations relative to hover (n_z as a "
