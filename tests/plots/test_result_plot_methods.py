@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import io
-import sys
 
 import matplotlib.image as mpimg
 import numpy as np
@@ -25,8 +24,8 @@ def _same_figure(result, method_call, draw_call) -> None:
     assert method_call(mine) is mine and mine.axes, f"{type(result).__name__}.plot drew nothing on the given figure"
     draw_call(theirs)
     np.testing.assert_array_equal(_pixels(mine), _pixels(theirs))
-    alone = method_call(None)  # no figure given: a new one, on the object API
-    assert isinstance(alone, Figure) and alone.axes and "matplotlib.pyplot" not in sys.modules
+    alone = method_call(None)  # no figure given: a new one (that no pyplot is involved is checked in a fresh process,
+    assert isinstance(alone, Figure) and alone.axes  # test_figures_api.py, as another test here may have loaded it)
 
 
 def test_verify_compare_simulation_and_uncertainty_results_plot_themselves():
