@@ -232,3 +232,11 @@ def evtol8(evtol8_rms):
     limits = np.array([req.maneuver[c] for c in evtol8_rms.channels])
     scales = np.array([req.scales[c] for c in evtol8_rms.channels])
     return evtol8_rms, limits, scales
+
+
+# ------------------------------------------------------------------------- triangulated sets
+def hull_triangles_of(ams: AttainableMomentSet, **options: str) -> np.ndarray:
+    """The set's qhull triangulation for the paper's solver, relative to its origin (``hull_triangles`` options)."""
+    from alloc.geometry.triangulation import hull_triangles
+
+    return hull_triangles(ams.B, ams.u_min, ams.u_max, ams.origin, **options)

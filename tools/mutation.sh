@@ -39,7 +39,7 @@ children=${MUTMUT_CHILDREN:-2}
 case $group in
   geometry)
     mutate="alloc/geometry/zonotope.py alloc/geometry/ams.py alloc/geometry/hull.py alloc/geometry/triangles.py alloc/geometry/triangulation.py alloc/geometry/kernels.py"
-    tests="tests/geometry/test_ams.py tests/geometry/test_kernels.py tests/geometry/test_triangles_paper.py tests/geometry/test_geometry_values.py tests/geometry/test_triangles_mutants.py tests/geometry/test_zonotope_construction.py" ;;
+    tests="tests/geometry/test_ams.py tests/geometry/test_kernels.py tests/geometry/test_triangles_paper.py tests/geometry/test_triangles.py tests/geometry/test_triangulation.py tests/geometry/test_zonotope_construction.py tests/geometry/test_kernel_backend.py" ;;
   rays)
     mutate="alloc/rays/geometric.py alloc/rays/solve.py"
     tests="tests/rays/test_rays.py tests/rays/test_ray_values.py" ;;

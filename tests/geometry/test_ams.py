@@ -6,12 +6,12 @@ from math import comb
 
 import numpy as np
 import pytest
-from conftest import random_set
+from conftest import assert_message, random_set
 from numpy.testing import assert_allclose
 from scipy.spatial import ConvexHull
 
 from alloc import AttainableMomentSet
-from alloc.errors import BoundsError, NonFiniteError, OriginOutsideError, ShapeError
+from alloc.errors import BoundsError, InputError, NonFiniteError, OriginOutsideError, ShapeError
 from alloc.geometry.hull import box_corners
 
 
@@ -181,3 +181,38 @@ def test_generalized_cross_in_3d_is_numpys_cross_bit_for_bit():
     rng = np.random.default_rng(0)
     v = rng.normal(size=(20000, 3, 2)) * 10.0 ** rng.uniform(-8, 8, size=(20000, 1, 1))
     assert np.array_equal(_generalized_cross(v), np.cross(v[:, :, 0], v[:, :, 1]))
+
+
+# ------------------------------------------------------------- contains: the tolerance
+def test_contains_tolerance_is_in_moment_units_and_the_boundary_is_inside():
+    """B = I, |u| <= 1: the cube [-1, 1]³ (size 3).  (1, 0, 0) is on a facet (violation exactly 0): inside with
+    tol = 0.  (1.5, 0, 0) violates by 0.5: inside with tol = 0.6, outside with tol = 0.4.  The default tol is
+    1e-9 x size = 3e-9: 2e-9 outside is inside, 4e-9 outside is not."""
+    cube = AttainableMomentSet(np.eye(3), -np.ones(3), np.ones(3))
+    assert cube.contains([1.0, 0.0, 0.0], tol=0.0)[0]
+    assert cube.contains([0.2, 0.0, 0.0], tol=0.0)[0]
+    assert cube.contains([1.5, 0.0, 0.0], tol=0.6)[0]
+    assert not cube.contains([1.5, 0.0, 0.0], tol=0.4)[0]
+    assert cube.contains([1 + 2e-9, 0.0, 0.0])[0]
+    assert not cube.contains([1 + 4e-9, 0.0, 0.0])[0]
+
+
+def test_contains_rejects_a_bad_tolerance_by_name():
+    cube = AttainableMomentSet(np.eye(3), -np.ones(3), np.ones(3))
+    with pytest.raises(InputError) as info:
+        cube.contains([0.0, 0.0, 0.0], tol=-1.0)
+    assert_message(info, "tol", "non-negative", "-1.0")
+    with pytest.raises(InputError, match=r"\btol\b.*finite"):
+        cube.contains([0.0, 0.0, 0.0], tol=float("nan"))
+    with pytest.raises(InputError) as info:
+        cube.contains([0.0, 0.0, 0.0], tol=[1.0, 2.0])
+    assert_message(info, "tol", "scalar")
+
+
+# ------------------------------------------------------------- box corners (the reference of these tests)
+def test_box_corners_are_all_two_to_the_m_corners():
+    """u in [0, 1] x [0, 2] x [-1, 1]: 8 distinct corners, each coordinate at one of its two limits."""
+    corners = box_corners(np.array([0.0, 0.0, -1.0]), np.array([1.0, 2.0, 1.0]))
+    assert corners.shape == (8, 3)
+    want = {(a, b, c) for a in (0.0, 1.0) for b in (0.0, 2.0) for c in (-1.0, 1.0)}
+    assert {tuple(row) for row in corners} == want

@@ -65,3 +65,10 @@ def test_a_report_does_not_depend_on_whether_the_compiled_kernel_was_loaded_befo
     out = [subprocess.run([sys.executable, "-c", code, flag], capture_output=True, text=True, check=True, env=env).stdout
            for flag in ("0", "1")]
     assert out[0] == out[1] and out[0].startswith("[")
+
+
+def test_an_empty_environment_variable_means_auto(monkeypatch):
+    monkeypatch.setenv(kernels.ENV_VAR, "")
+    assert kernels.kernel_backend() == ("numba" if kernels.numba_available() else "numpy")
+    monkeypatch.setenv(kernels.ENV_VAR, "  NumPy ")
+    assert kernels.kernel_backend() == "numpy"

@@ -18,18 +18,21 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+import warnings
 from fractions import Fraction
 from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import assert_message
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from numpy.testing import assert_allclose
 
 from alloc.errors import DependencyUnavailableError, InputError, NonFiniteError, ShapeError
 from alloc.geometry import AttainableMomentSet, kernels, uniform_directions
 from alloc.geometry.kernels import kernel_backend, ray_scale_fused, ray_scale_tiled
-from alloc.geometry.zonotope import CHUNK_ELEMENTS, ray_scale_hrep_numpy
+from alloc.geometry.zonotope import CHUNK_ELEMENTS, ray_scale_hrep, ray_scale_hrep_numpy
 
 EPS = np.finfo(float).eps
 ROOT = Path(__file__).resolve().parents[2]
@@ -428,6 +431,133 @@ def test_import_is_lazy() -> None:
     env.pop(kernels.ENV_VAR, None)
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True, timeout=300)
     assert out.stdout.split() == ["False", str(kernels.numba_available())]
+
+
+# ------------------------------------------------- rules shared by the numpy reference, tiled and fused kernels
+SQUARE = (np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]]), np.array([0.0, 1.0, 1.0, 1.0]))
+"""The square [-1, 1]² seen from (1, 0)'s neighbour: facet 0 (x <= 0) passes through the start point."""
+
+
+RAY_FUNCTIONS = {
+    "hrep-numpy": ray_scale_hrep_numpy,
+    "tiled": ray_scale_tiled,
+    "fused-numpy": lambda N, b, d, **kw: ray_scale_fused(N, b, d, backend="numpy", **kw),
+}
+
+
+@pytest.mark.parametrize("name", sorted(RAY_FUNCTIONS))
+def test_zero_offset_facet_tolerance_scales_with_the_direction_length(name):
+    """Facet 0 (x <= 0) holds the start point.  A direction leaves it when n.d > facing_tol |d|.
+    d = (0.05, 100), facing_tol = 1e-3: 0.05 < 0.1, so the ray is not stopped there and reaches y = 1 at
+    λ = 0.01; d = (0.2, 100): 0.2 > 0.1 leaves, λ = 0 on facet 0."""
+    N, b = SQUARE
+    fn = RAY_FUNCTIONS[name]
+    scale, facet = fn(N, b, np.array([[0.05, 100.0], [0.2, 100.0]]), facing_tol=1e-3)
+    assert scale[0] == pytest.approx(0.01, rel=1e-15) and facet[0] == 1
+    assert scale[1] == 0.0 and facet[1] == 0
+
+
+@pytest.mark.parametrize("name", sorted(RAY_FUNCTIONS))
+def test_a_tangent_direction_with_zero_tolerance_does_not_leave(name):
+    """facing_tol = 0 is allowed; d = (0, 1) is tangent to facet 0 (n.d = 0, not > 0): λ = 1 on facet 1."""
+    N, b = SQUARE
+    scale, facet = RAY_FUNCTIONS[name](N, b, np.array([[0.0, 1.0], [0.0, 2.0]]), facing_tol=0.0)
+    assert_allclose(scale, [1.0, 0.5], rtol=1e-15)
+    assert np.array_equal(facet, [1, 1])
+
+
+@pytest.mark.parametrize("name", sorted(RAY_FUNCTIONS))
+def test_a_direction_no_facet_faces_is_unbounded_quietly(name):
+    """Half-planes x <= 1, y <= 1: d = (-1, 0) scores (-1, 0), whose maximum is exactly 0 — no facet faces it:
+    λ = inf, facet -1, and no divide-by-zero warning.  Facet indices are integers (intp)."""
+    N = np.array([[1.0, 0.0], [0.0, 1.0]])
+    b = np.array([1.0, 1.0])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        scale, facet = RAY_FUNCTIONS[name](N, b, np.array([[-1.0, 0.0], [2.0, 0.0]]))
+    assert scale[0] == np.inf and facet[0] == -1
+    assert scale[1] == 0.5 and facet[1] == 0
+    assert facet.dtype == np.intp
+
+
+def test_only_zero_offset_facets_over_more_than_one_chunk():
+    """All offsets 0 (the start point is a vertex of the cone x <= 0, y <= 0): 70,000 directions, more than
+    one chunk of the numpy reference; those leaving the cone get λ = 0, the others inf."""
+    N = np.array([[1.0, 0.0], [0.0, 1.0]])
+    b = np.zeros(2)
+    d = np.tile([[1.0, -1.0], [-1.0, -1.0]], (35_000, 1))
+    scale, facet = ray_scale_hrep_numpy(N, b, d)
+    assert np.all(scale[0::2] == 0.0) and np.all(facet[0::2] == 0)
+    assert np.all(scale[1::2] == np.inf) and np.all(facet[1::2] == -1)
+
+
+def test_tiled_ties_keep_the_earlier_facet_across_tiles():
+    """Facets 0 and 3 are the same half-plane x <= 2; with 16 directions and 16-element tiles every facet is in
+    its own tile, and the tie must still go to facet 0 (the first, as np.argmax)."""
+    N = np.array([[1.0, 0.0], [0.0, 1.0], [0.0, -1.0], [1.0, 0.0]])
+    b = np.array([2.0, 1.0, 1.0, 2.0])
+    d = np.tile([[1.0, 0.0]], (16, 1))
+    scale, facet = ray_scale_tiled(N, b, d, tile_elements=16)
+    assert_allclose(scale, 2.0, rtol=1e-15)
+    assert np.all(facet == 0)
+
+
+def test_tiled_over_many_tiles_matches_the_brute_force_minimum():
+    """Random polytope (60 facets, offsets in [0.5, 1.5]), 200 directions, tiles of 64 scores:
+    λ = min over n.d > 0 of b / (n.d), and its arg-min, computed directly."""
+    rng = np.random.default_rng(11)
+    N = rng.standard_normal((60, 3))
+    b = rng.uniform(0.5, 1.5, 60)
+    d = rng.standard_normal((200, 3))
+    dots = d @ N.T
+    with np.errstate(divide="ignore"):
+        ratio = np.where(dots > 0, b / dots, np.inf)
+    scale, facet = ray_scale_tiled(N, b, d, tile_elements=64)
+    assert_allclose(scale, ratio.min(axis=1), rtol=1e-13)
+    assert np.array_equal(facet, ratio.argmin(axis=1))
+
+
+def test_kernel_input_errors_name_the_argument_and_the_expected_shape():
+    N, b = SQUARE
+    d = np.array([[1.0, 0.0]])
+    with pytest.raises(ShapeError) as info:
+        ray_scale_tiled(N[:, 0], b, d)
+    assert_message(info, "normals", "(F, r)", "(4,)")
+    with pytest.raises(ShapeError) as info:
+        ray_scale_tiled(N, b[:, None], d)
+    assert_message(info, "offsets", "(F,)", "(4, 1)")
+    with pytest.raises(ShapeError) as info:
+        ray_scale_tiled(N, b[:3], d)
+    assert_message(info, "offsets", "length 3", "4", "normals")
+    with pytest.raises(InputError) as info:
+        ray_scale_tiled(N.astype(complex), b, d)
+    assert_message(info, "normals", "real numbers")
+    with pytest.raises(InputError) as info:
+        ray_scale_tiled(N, b, d, facing_tol="1e-13")
+    assert_message(info, "facing_tol", "real number", "str")
+    with pytest.raises(InputError) as info:
+        ray_scale_tiled(N, b, d, facing_tol=-1.0)
+    assert_message(info, "facing_tol", "finite and non-negative", "-1.0")
+    for bad in (0, True, 2.5):
+        with pytest.raises(InputError) as info:
+            ray_scale_tiled(N, b, d, tile_elements=bad)
+        assert_message(info, "tile_elements", "positive integer", repr(bad))
+    with pytest.raises(InputError) as info:
+        ray_scale_fused(N, b, d, backend="fast")
+    assert_message(info, "backend", "auto, numba, numpy", "'fast'")
+
+
+@pytest.mark.parametrize("env", ["numpy", "numba"], ids=["reference-kernel", "compiled-kernel"])
+def test_ray_scale_hrep_passes_the_tolerance_to_either_backend(monkeypatch, env):
+    """The same answers as the numpy reference with a non-default facing_tol, whichever backend runs."""
+    if env == "numba" and not kernels.numba_available():
+        pytest.skip("numba is not installed")
+    monkeypatch.setenv(kernels.ENV_VAR, env)
+    N, b = SQUARE
+    d = np.array([[0.05, 100.0], [0.2, 100.0], [-1.0, 0.5]])
+    scale, facet = ray_scale_hrep(N, b, d, facing_tol=1e-3)
+    assert_allclose(scale, [0.01, 0.0, 1.0], rtol=1e-15)
+    assert np.array_equal(facet, [1, 0, 2])
 
 
 # ----------------------------------------------------------------------------- properties

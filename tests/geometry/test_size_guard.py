@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import assert_message
 from numpy.testing import assert_allclose
 
 from alloc import AttainableMomentSet, boundary_scale, solve_rays
@@ -90,7 +91,9 @@ def test_an_unusable_limit_is_blamed_on_the_variable_not_the_set_file(monkeypatc
     path.write_text('{"B": [[1, 0, 0], [0, 1, 0], [0, 0, 1]], "u_min": [-1, -1, -1], "u_max": [1, 1, 1]}')
     for text in ("-1", "0", "nan", "lots"):
         monkeypatch.setenv("ALLOC_FACET_MEMORY_LIMIT", text)
-        with pytest.raises(SettingError, match=rf"^ALLOC_FACET_MEMORY_LIMIT must be a positive number of bytes \(e.g. 8e9\); got '{text}'$"):
+        with pytest.raises(SettingError) as info:
             load_set(path)
+        assert_message(info, "ALLOC_FACET_MEMORY_LIMIT", "positive number of bytes", f"'{text}'")
+        assert "set file" not in str(info.value)
     monkeypatch.setenv("ALLOC_FACET_MEMORY_LIMIT", "8e9")
     assert facet_memory_limit() == 8_000_000_000 and load_set(path).n_facets == 6

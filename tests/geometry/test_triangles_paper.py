@@ -9,7 +9,7 @@ from functools import cache
 
 import numpy as np
 import pytest
-from conftest import random_set
+from conftest import hull_triangles_of, random_set
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from numpy.testing import assert_allclose
@@ -26,7 +26,7 @@ from alloc.errors import (
 )
 from alloc.geometry import AttainableMomentSet, uniform_directions
 from alloc.geometry import triangles as pt
-from alloc.geometry import triangulation as tg
+from alloc.geometry.hull import box_corners
 from alloc.rays import boundary_scale
 
 #: Relative agreement required with the closed-form H-representation solver (brief: 1e-12).
@@ -38,10 +38,6 @@ SETTINGS = settings(max_examples=60, deadline=None, derandomize=True, suppress_h
 
 
 # ------------------------------------------------------------------ helpers
-def tris_of(ams: AttainableMomentSet, **options: str) -> np.ndarray:
-    return pt.hull_triangles(ams.B, ams.u_min, ams.u_max, ams.origin, **options)
-
-
 def probe_directions(ams: AttainableMomentSet, tris: np.ndarray, n_uniform: int = 500, seed: int = 1) -> np.ndarray:
     """Uniform directions plus the hard ones: through every hull vertex, edge midpoint and triangle centroid."""
     return np.concatenate(
@@ -140,7 +136,7 @@ def test_box_with_offset_origin():
 def test_every_boundary_point_of_the_triangulation_has_scale_one():
     """Vertices, edge midpoints and centroids of the triangles lie on the boundary: λ = 1 for each, to 1e-13."""
     ams = random_set(3, 9, seed=11)
-    tris = tris_of(ams)
+    tris = hull_triangles_of(ams)
     d = np.concatenate([tris.reshape(-1, 3), (tris[:, 0] + tris[:, 1]) / 2, tris.mean(axis=1)])
     assert_allclose(pt.ray_scale_paper_triangles(tris, d), 1.0, rtol=1e-13)
 
@@ -149,7 +145,7 @@ def test_volume_of_the_triangulation_is_the_zonotope_volume():
     """Σ P1 . (e1 x e2) / 6 over outward triangles is the volume, equal to the closed form 2^k Σ |det G_S|."""
     for m in (3, 6, 10):
         ams = random_set(3, m, seed=m)
-        tris = tris_of(ams)
+        tris = hull_triangles_of(ams)
         vol = np.sum(np.einsum("ij,ij->i", tris[:, 0], np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]))) / 6
         assert_allclose(vol, ams.volume, rtol=1e-13, err_msg=f"m={m}")
 
@@ -157,13 +153,13 @@ def test_volume_of_the_triangulation_is_the_zonotope_volume():
 def test_triangles_are_outward_and_support_every_corner():
     """Each triangle's plane has the origin inside and every mapped box corner on or below it."""
     ams = random_set(3, 8, seed=4)
-    tris = tris_of(ams)
+    tris = hull_triangles_of(ams)
     e1, e2 = tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]
     n = np.cross(e1, e2)
     n /= np.linalg.norm(n, axis=1)[:, None]
     offsets = np.einsum("ij,ij->i", n, tris[:, 0])
     assert np.all(offsets > 0)
-    corners = tg._box_corners(ams.u_min, ams.u_max) @ ams.B.T - ams.origin
+    corners = box_corners(ams.u_min, ams.u_max) @ ams.B.T - ams.origin
     assert np.max(corners @ n.T - offsets) <= 1e-13 * ams.size
 
 
@@ -211,7 +207,7 @@ def test_agrees_with_hrep_on_random_sets(m):
     """k = 3, m = 3..12, two seeds each: uniform directions and every vertex / edge-midpoint / centroid ray, to 1e-12."""
     for seed in (m, 100 + m):
         ams = random_set(3, m, seed=seed)
-        tris = tris_of(ams)
+        tris = hull_triangles_of(ams)
         d = probe_directions(ams, tris)
         got = pt.ray_scale_paper_triangles(tris, d)
         ref = boundary_scale(ams, d, method="hrep")
@@ -230,7 +226,7 @@ def test_named_hard_cases_against_hrep_and_exact_arithmetic(degenerate_set):
     name, ams = degenerate_set
     if ams.k != 3:
         pytest.skip("the paper's solver is 3-D")
-    tris = tris_of(ams)
+    tris = hull_triangles_of(ams)
     d_uniform = uniform_directions(2000, 3, seed=9)
     assert_allclose(
         pt.ray_scale_paper_triangles(tris, d_uniform),
@@ -254,7 +250,7 @@ def test_needle_facets_against_exact_arithmetic(eps):
     orthogonal to the longest edge exist for.
     """
     ams = needle_set(eps)
-    tris = tris_of(ams)
+    tris = hull_triangles_of(ams)
     d = probe_directions(ams, tris, n_uniform=100, seed=1)
     assert_allclose(pt.ray_scale_paper_triangles(tris, d), exact_scale(ams, d), rtol=RTOL_EXACT, atol=0.0)
 
@@ -264,13 +260,13 @@ def test_vertex_sources_agree():
     for m in (4, 7, 12):
         ams = random_set(3, m, seed=20 + m)
         d = uniform_directions(500, 3, seed=m)
-        corners = tris_of(ams, vertices="corners")
-        mink = tris_of(ams, vertices="minkowski")
+        corners = hull_triangles_of(ams, vertices="corners")
+        mink = hull_triangles_of(ams, vertices="minkowski")
         assert corners.shape == mink.shape
         lam = pt.ray_scale_paper_triangles(corners, d)
         assert_allclose(pt.ray_scale_paper_triangles(mink, d), lam, rtol=1e-14, err_msg=f"m={m}")
         assert_allclose(
-            pt.ray_scale_paper_triangles(tris_of(ams, vertices="ams"), d), lam, rtol=RTOL_HREP, err_msg=f"m={m}"
+            pt.ray_scale_paper_triangles(hull_triangles_of(ams, vertices="ams"), d), lam, rtol=RTOL_HREP, err_msg=f"m={m}"
         )
 
 
@@ -278,7 +274,7 @@ def test_vertex_sources_agree():
 def test_many_effectors_use_pruned_minkowski_sums(m):
     """m > 12: vertices="auto" avoids the 2^m corners and still agrees with hrep to 1e-12."""
     ams = random_set(3, m, seed=m)
-    tris = tris_of(ams)
+    tris = hull_triangles_of(ams)
     assert tris.shape[0] == 2 * 2 * m * (m - 1) // 2  # generic: m (m - 1) parallelograms, two triangles each
     d = uniform_directions(1000, 3, seed=3)
     assert_allclose(pt.ray_scale_paper_triangles(tris, d), boundary_scale(ams, d), rtol=RTOL_HREP, atol=0.0)
@@ -287,7 +283,7 @@ def test_many_effectors_use_pruned_minkowski_sums(m):
 def test_chunking_does_not_change_the_answer(monkeypatch):
     """Blocks of 3 directions give the answers of one block (the loop over blocks is exact bookkeeping)."""
     ams = random_set(3, 6, seed=8)
-    tris = tris_of(ams)
+    tris = hull_triangles_of(ams)
     d = probe_directions(ams, tris, n_uniform=200)
     whole = pt.trace_paper_triangles(tris, d)
     monkeypatch.setattr(pt, "CHUNK_ELEMENTS", 3 * tris.shape[0])
@@ -305,7 +301,7 @@ def test_selected_triangle_holds_the_exit_point():
     equation 7's (u, v) (a projection along q keeps barycentric coordinates).
     """
     ams = random_set(3, 8, seed=6)
-    tris = tris_of(ams)
+    tris = hull_triangles_of(ams)
     d = probe_directions(ams, tris, n_uniform=300)
     tr = pt.trace_paper_triangles(tris, d)
     assert np.all(tr.triangle >= 0)
@@ -326,7 +322,7 @@ def test_selected_triangle_holds_the_exit_point():
 def test_other_facing_triangles_give_a_different_t():
     """The choice carries the answer: some facing triangle that fails equation 7 has a plane crossed elsewhere."""
     ams = random_set(3, 8, seed=6)
-    tris = tris_of(ams)
+    tris = hull_triangles_of(ams)
     d = uniform_directions(200, 3, seed=12)
     tr = pt.trace_paper_triangles(tris, d)
     n = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
@@ -342,14 +338,14 @@ def test_other_facing_triangles_give_a_different_t():
 
 
 def test_bypassing_the_origin_in_triangle_test_gives_wrong_answers(monkeypatch):
-    """Mutation: equation 7 replaced by 'every facing triangle encloses the origin' -> λ wrong on most rays.
+    """Equation 7 replaced by 'every facing triangle encloses the origin' -> λ wrong on most rays.
 
     Unlike a minimum over facing planes (the H-representation formula, where the
     test changes nothing), here the test selects the plane: without it the
     answer is the plane of an arbitrary facing triangle.
     """
     ams = random_set(3, 8, seed=6)
-    tris = tris_of(ams)
+    tris = hull_triangles_of(ams)
     d = uniform_directions(400, 3, seed=13)
     ref = boundary_scale(ams, d)
     assert_allclose(pt.ray_scale_paper_triangles(tris, d), ref, rtol=RTOL_HREP)
@@ -383,7 +379,7 @@ def test_origin_at_a_vertex_idle_rotors():
     R = np.array([[0.8, 0.6, 0], [-0.6, 0.8, 0], [0, 0, 1]])
     B = R @ np.array([[1, 0.3, 0.1], [0.2, 1, 0.4], [0.1, 0.5, 1]])
     ams = AttainableMomentSet(B, -np.ones(3), np.ones(3), origin=-B.sum(axis=1))
-    tris = tris_of(ams)
+    tris = hull_triangles_of(ams)
     assert_allclose(pt.ray_scale_paper_triangles(tris, B.T), 2.0, rtol=1e-14)
     assert_allclose(pt.ray_scale_paper_triangles(tris, -B.T), 0.0, atol=0.0)
     d = uniform_directions(2000, 3, seed=3)
@@ -394,7 +390,7 @@ def test_boundary_origin_along_facets():
     """Named hard case 'boundary-origin-along-facet': columns from a vertex origin run along facets; λ = 1."""
     B = np.array([[2.0, -2, 1, 0], [-1, -1, -2, -1], [-1, 2, 2, -1]])
     ams = AttainableMomentSet(B, np.zeros(4), np.ones(4), origin=np.zeros(3))
-    tris = tris_of(ams)
+    tris = hull_triangles_of(ams)
     assert_allclose(pt.ray_scale_paper_triangles(tris, B.T), 1.0, rtol=1e-14)
     d = uniform_directions(2000, 3, seed=4)
     assert_allclose(pt.ray_scale_paper_triangles(tris, d), boundary_scale(ams, d), rtol=1e-12, atol=1e-15)
@@ -489,8 +485,8 @@ def test_paper_triangles_scale_caches_on_the_set():
 @cache
 def _case(m: int, seed: int) -> tuple[AttainableMomentSet, np.ndarray, np.ndarray]:
     ams = random_set(3, m, seed=seed)
-    tris = tris_of(ams)
-    hull = ConvexHull(tg._box_corners(ams.u_min, ams.u_max) @ ams.B.T - ams.origin)
+    tris = hull_triangles_of(ams)
+    hull = ConvexHull(box_corners(ams.u_min, ams.u_max) @ ams.B.T - ams.origin)
     return ams, tris, hull.equations
 
 

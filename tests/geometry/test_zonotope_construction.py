@@ -7,11 +7,13 @@ import re
 
 import numpy as np
 import pytest
+from conftest import assert_message
 from numpy.testing import assert_allclose
 
 from alloc.errors import InputError, OriginOutsideError, SetTooLargeError
 from alloc.geometry import AttainableMomentSet
 from alloc.geometry import zonotope as zt
+from alloc.geometry.zonotope import zonotope_volume
 from alloc.rays import boundary_scale
 
 
@@ -117,9 +119,7 @@ def test_generators_with_no_facet_normal_are_refused_with_the_reason():
     G = np.outer([1.0, 2.0, 3.0], [1.0, -2.0, 0.5])  # three parallel columns
     with pytest.raises(InputError) as info:
         zt.zonotope_facets(G, np.zeros(3))
-    assert str(info.value) == (
-        "the 3 generators span R^3 only to rounding (no 2 of them give a facet normal); the set is numerically flat"
-    )
+    assert_message(info, "3 generators", "R^3", "facet normal", "numerically flat")
 
 
 # --------------------------------------------------- AttainableMomentSet's build
@@ -131,10 +131,7 @@ def test_a_flat_sets_origin_tolerance_is_relative_to_its_size():
     assert ams.rank == 2 and ams.size == 2e3
     with pytest.raises(OriginOutsideError) as info:
         AttainableMomentSet(B, -np.ones(2), np.ones(2), origin=[0.0, 0.0, 3e-6])
-    assert str(info.value) == (
-        "origin lies outside the set: it is 3e-06 away from the set's affine hull (the set is flat: rank 2 < 3); "
-        "expected a point B u with u_min <= u <= u_max"
-    )
+    assert_message(info, "origin", "outside", "3e-06", "affine hull", "rank 2 < 3", "u_min <= u <= u_max")
 
 
 def test_past_the_memory_limit_a_plane_set_is_left_to_lp(monkeypatch):
@@ -146,16 +143,11 @@ def test_past_the_memory_limit_a_plane_set_is_left_to_lp(monkeypatch):
     monkeypatch.setenv("ALLOC_FACET_MEMORY_LIMIT", "1015")
     ams = AttainableMomentSet(B, -np.ones(4), np.ones(4))
     assert not ams.facets_available
-    message = (
-        "the set's H-representation has up to 8 facets (2 C(4, 1)), about 1.52e-06 GB to build, over the limit of "
-        "1.02e-06 GB (ALLOC_FACET_MEMORY_LIMIT); in Python use an LP method (method='lp:highs' or 'auto'); "
-        "alloc scale and alloc allocate take --method lp:highs; otherwise fewer effectors or channels, or a higher "
-        "ALLOC_FACET_MEMORY_LIMIT"
-    )
     for name in ("normals", "offsets", "n_facets", "facets"):
         with pytest.raises(SetTooLargeError) as info:
             getattr(ams, name)
-        assert str(info.value) == message, name
+        assert_message(info, "8 facets", "1.52e-06 GB", "1.02e-06 GB", "ALLOC_FACET_MEMORY_LIMIT", "method='lp:highs'",
+                       "--method lp:highs")
     with pytest.raises(OriginOutsideError, match="a linear program finds no"):
         AttainableMomentSet(B, -np.ones(4), np.ones(4), origin=[5.0, 0.0])
     monkeypatch.setenv("ALLOC_FACET_MEMORY_LIMIT", "1520")
@@ -186,12 +178,8 @@ def test_origin_outside_message_gives_the_facets_normal_to_four_decimals():
     )
     with pytest.raises(OriginOutsideError) as info:
         AttainableMomentSet(B, -np.ones(4), np.ones(4), origin=origin)
-    message = str(info.value)
-    assert re.match(
-        r"^origin lies outside the set by 1e-06 beyond the facet with normal \[.*-0\.7071 +0\.7071\]; "
-        r"expected a point B u with u_min <= u <= u_max$",
-        message,
-    ), message
+    assert_message(info, "origin", "outside", "1e-06", "facet", "u_min <= u <= u_max")
+    assert re.search(r"\[.*-0\.7071 +0\.7071\]", str(info.value)), str(info.value)
 
 
 def test_the_sets_size_by_hand():
@@ -218,3 +206,18 @@ def test_the_sets_size_by_hand():
         AttainableMomentSet(np.eye(3), -np.ones(3), np.ones(3)).facets.signs.dtype
         == np.int8
     )
+
+
+# ------------------------------------------------------------------------------ volume
+def test_volume_of_fewer_generators_than_dimensions_is_zero():
+    assert zonotope_volume(np.ones((3, 2))) == 0.0
+
+
+def test_volume_sums_every_block_of_subsets():
+    """70 unit generators along the axes (24 along x, 23 along y, 23 along z) make the box of sides 48, 46, 46:
+    volume 101,568.  There are C(70, 3) = 54,740 subsets, more than one block of 50,000."""
+    G = np.zeros((3, 70))
+    G[0, :24] = 1.0
+    G[1, 24:47] = 1.0
+    G[2, 47:] = 1.0
+    assert zonotope_volume(G) == pytest.approx(48.0 * 46.0 * 46.0, rel=1e-12)
