@@ -42,10 +42,10 @@ case $group in
     tests="tests/geometry/test_ams.py tests/geometry/test_kernels.py tests/geometry/test_triangles_paper.py tests/geometry/test_triangles.py tests/geometry/test_triangulation.py tests/geometry/test_zonotope_construction.py tests/geometry/test_kernel_backend.py" ;;
   rays)
     mutate="alloc/rays/geometric.py alloc/rays/solve.py"
-    tests="tests/rays/test_rays.py tests/rays/test_ray_values.py" ;;
+    tests="tests/rays/test_rays.py tests/rays/test_geometric.py" ;;
   lp)
     mutate="alloc/rays/lp/_problem.py alloc/rays/lp/_scaled_lp.py alloc/rays/lp/_proof.py alloc/rays/lp/_backend.py alloc/rays/lp/_packages.py"
-    tests="tests/rays/test_lp_backends.py tests/rays/test_ray_values.py" ;;
+    tests="tests/rays/test_lp_backends.py tests/rays/test_lp_problem.py tests/rays/test_lp_packages.py" ;;
   controllability)
     mutate="alloc/controllability/margins.py alloc/controllability/disturbance.py alloc/controllability/directions.py alloc/controllability/rms.py alloc/controllability/containment.py alloc/controllability/worst_direction.py alloc/controllability/studies.py alloc/controllability/sections.py"
     tests="tests/controllability/test_margins.py tests/controllability/test_disturbance.py tests/controllability/test_directions.py tests/controllability/test_rms.py tests/controllability/test_containment.py tests/controllability/test_worst_direction.py tests/controllability/test_studies.py tests/controllability/test_sections.py" ;;

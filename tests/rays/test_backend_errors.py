@@ -18,6 +18,7 @@ import pickle
 
 import numpy as np
 import pytest
+from conftest import assert_message
 
 from alloc import AttainableMomentSet
 from alloc.cli import main
@@ -127,8 +128,9 @@ def test_solver_exception_maps_by_kind():
     class PanicException(BaseException):  # what pyo3 raises for a Rust panic
         pass
 
-    with pytest.raises(SolverFailedError, match=r"^lp:x: solve panicked"):
+    with pytest.raises(SolverFailedError) as info:
         solver_exception("lp:x", "solve", PanicException("index out of bounds"))
+    assert_message(info, "lp:x", "solve", "panicked")
     for exc in (KeyboardInterrupt(), MemoryError(), SolverFailedError("lp:y: own")):
         with pytest.raises(type(exc)):
             solver_exception("lp:x", "solve", exc)

@@ -4,12 +4,15 @@ from __future__ import annotations
 
 import sys
 import types
+from typing import ClassVar
 
 import numpy as np
 import pytest
 
+from alloc import AttainableMomentSet
 from alloc.errors import SolverUnavailableError, UnknownMethodError
 from alloc.rays.lp import LP_METHODS, LPSolution, available_lp_methods, make_lp_solver
+from alloc.rays.lp._backend import LPRayBackend, RawAnswer
 from alloc.rays.lp._problem import RayProblem, check_solution
 
 AVAILABLE = available_lp_methods()
@@ -240,7 +243,7 @@ def test_optimality_certificate_rejects_a_feasible_but_suboptimal_answer() -> No
 @pytest.mark.parametrize("method", available_lp_methods())
 def test_huge_direction_gives_the_exact_scale(method: str) -> None:
     """A direction of length 1e8 (the scipy backend once solved it unnormalised and reported 1.671 for 2.3175)."""
-    from alloc import AttainableMomentSet, boundary_scale
+    from alloc import boundary_scale
 
     B = np.random.default_rng(10).normal(size=(3, 8))
     ams = AttainableMomentSet(B, -np.ones(8), np.ones(8))
@@ -266,3 +269,33 @@ def test_highs_backends_pass_their_duals_to_the_check(method: str, monkeypatch: 
     monkeypatch.setattr(solver, "_run", shrink)
     sol = solver.solve(np.array([1.0, 0.0, 0.0]))
     assert sol.status == "check_failed" and "not proved optimal" in sol.message
+
+
+# ------------------------------------------------------------------------ the base class
+def test_backend_defaults_and_its_one_solve_path():
+    """A backend warm-starts by default, names its pip package when missing, maps an unknown solver status to
+    "failed" and keeps the solver's message."""
+    class Echo(LPRayBackend):
+        method, package = "lp:echo", "numpy"
+        STATUS_MAP: ClassVar[dict[object, str]] = {"done": "optimal"}
+
+        def _build(self, module, problem):
+            self.answers = []
+
+        def _run(self, d):
+            return self.answers.pop(0)
+
+    cube = AttainableMomentSet(np.eye(3), -np.ones(3), np.ones(3))
+    echo = Echo(cube)
+    assert echo.warm_start is True and Echo(cube, warm_start=False).warm_start is False
+    echo.answers = [RawAnswer("strange", "solver said strange"), RawAnswer("done", "fine", np.array([1.0, 0, 0]), 1.0)]
+    s = echo.solve(np.array([1.0, 0.0, 0.0]))
+    assert s.status == "failed" and s.message == "solver said strange"
+    s = echo.solve(np.array([1.0, 0.0, 0.0]))
+    assert s.ok and s.message == "fine" and s.scale == 1.0
+
+    class Missing(Echo):
+        method, package, pip_name = "lp:missing", "no_such_module_xyz", "no-such-dist"
+
+    with pytest.raises(SolverUnavailableError, match=r"needs the package no-such-dist: pip install no-such-dist"):
+        Missing(cube)

@@ -249,3 +249,30 @@ def test_lp_methods_are_scale_invariant(scale):
         res = solve_rays(ams, d, method=method)
         assert np.all(res.status == "optimal"), method
         assert_allclose(res.scale, ref, rtol=rtol_of(method), err_msg=method)
+
+
+# ------------------------------------------------------------------------ solve_rays' statuses
+def test_solve_rays_defaults_to_hrep():
+    cube = AttainableMomentSet(np.eye(3), -np.ones(3), np.ones(3))
+    res = solve_rays(cube, [[1.0, 1.0, 1.0]])
+    assert res.method == "hrep"
+    assert res.scale[0] == pytest.approx(1.0, rel=1e-15) and res.status[0] == "optimal"
+
+
+def test_geometric_answers_are_optimal_and_a_non_finite_one_is_failed(monkeypatch):
+    """solve_rays: every finite geometric λ has status "optimal"; a method that returns inf or NaN for a
+    direction gets status "failed" and λ NaN there (the contract of RayResult)."""
+    from dataclasses import replace
+
+    import alloc.rays.solve as solve_module
+
+    cube = AttainableMomentSet(np.eye(3), -np.ones(3), np.ones(3))
+    res = solve_rays(cube, [[1.0, 0.0, 0.0], [0.0, 2.0, 0.0]], method="hrep")
+    assert res.status.tolist() == ["optimal", "optimal"] and res.status.dtype.kind == "U"
+    assert_allclose(res.scale, [1.0, 0.5], rtol=1e-15)
+    record = solve_module.get_method("hrep")
+    broken = replace(record, scale=lambda ams, d: np.array([1.0, np.inf, np.nan]))
+    monkeypatch.setattr(solve_module, "get_method", lambda name: broken)
+    res = solve_rays(cube, np.eye(3), method="hrep")
+    assert res.status.tolist() == ["optimal", "failed", "failed"]
+    assert res.scale[0] == 1.0 and np.isnan(res.scale[1]) and np.isnan(res.scale[2])
