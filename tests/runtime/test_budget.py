@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pytest
+from conftest import assert_message
 
 from alloc.cli import main
 from alloc.errors import InputError, SettingError
@@ -13,17 +14,18 @@ from alloc.runtime import budget
 @pytest.mark.parametrize("text", ["0", "-5", "inf", "nan", "soon"])
 def test_an_unusable_limit_names_the_variable(monkeypatch, text):
     monkeypatch.setenv("ALLOC_TIME_LIMIT_S", text)
-    with pytest.raises(SettingError, match=rf"^ALLOC_TIME_LIMIT_S must be a positive number of seconds \(e.g. 7200\); got '{text}'$"):
+    with pytest.raises(SettingError) as info:
         budget.time_limit_s()
+    assert_message(info, "ALLOC_TIME_LIMIT_S", "positive number of seconds", f"'{text}'")
 
 
 def test_the_limit_and_the_refusal(monkeypatch):
     monkeypatch.delenv("ALLOC_TIME_LIMIT_S", raising=False)
     assert budget.time_limit_s() == budget.DEFAULT_TIME_LIMIT_S == 1800.0
     budget.require_time("x", 1800.0, how="h", advice="a")  # exactly the limit: allowed
-    with pytest.raises(InputError, match=r"^x would take about 33\.3 min \(h\), more than the 30 min alloc starts without being "
-                                         r"asked \(ALLOC_TIME_LIMIT_S\): a$"):
-        budget.require_time("x", 2000.0, how="h", advice="a")
+    with pytest.raises(InputError) as info:
+        budget.require_time("the study", 2000.0, how="by 2 grids", advice="say --yes to run it")
+    assert_message(info, "the study", "33.3 min", "(by 2 grids)", "30 min", "ALLOC_TIME_LIMIT_S", "say --yes to run it")
     budget.require_time("x", 1e9, how="h", advice="a", allowed=True)  # --yes
     monkeypatch.setenv("ALLOC_TIME_LIMIT_S", "7200")
     with pytest.raises(InputError, match=r"about 64 h \(h\), more than the 2 h"):

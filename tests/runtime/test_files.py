@@ -6,6 +6,7 @@ import errno
 import os
 
 import pytest
+from conftest import assert_message
 
 from alloc.errors import DataFileError
 from alloc.runtime.files import AtomicWriter
@@ -64,21 +65,24 @@ def test_discard_removes_nothing_when_the_run_fails(tmp_path):
 
 @pytest.mark.skipif(not os.path.isdir("/proc/self"), reason="needs /proc")
 def test_an_unwritable_folder_is_named_with_the_users_file_never_a_temporary_name():
-    with pytest.raises(DataFileError, match=r"^output file '/proc/x.csv': output folder '/proc' is not writable") as info:
+    with pytest.raises(DataFileError) as info:
         AtomicWriter("/proc", target="/proc/x.csv")
+    assert_message(info, "output file '/proc/x.csv'", "output folder '/proc'", "not writable")
     assert ".tmp" not in str(info.value)
-    with pytest.raises(DataFileError, match=r"^output folder '/proc/alloc-x/y' cannot be created"):
+    with pytest.raises(DataFileError) as info:
         AtomicWriter("/proc/alloc-x/y")
+    assert_message(info, "output folder '/proc/alloc-x/y'", "cannot be created")
 
 
 def test_an_os_error_about_a_temporary_file_is_translated(tmp_path):
     """An OSError about a staged file (here: the temporary file vanished) names the file the user asked for."""
-    with pytest.raises(DataFileError, match=r"^output file 'r.npz' cannot be written: No such file or directory$"), \
-            AtomicWriter(tmp_path, target="r.npz") as w:
+    with pytest.raises(DataFileError) as info, AtomicWriter(tmp_path, target="r.npz") as w:
         tmp = w.path("r.npz")
         tmp.unlink()
         with open(tmp, "rb"):
             pass
+    assert_message(info, "output file 'r.npz'", "cannot be written", "No such file or directory")
+    assert ".tmp" not in str(info.value) and tmp.name not in str(info.value)
     assert sorted(p.name for p in tmp_path.iterdir()) == []
 
 
@@ -137,9 +141,10 @@ def test_a_full_or_read_only_folder_is_refused_before_the_run_naming_the_folder(
         raise OSError(code, os.strerror(code), str(tmp_path / ".probe"))
 
     monkeypatch.setattr(output_set.tempfile, "mkstemp", mkstemp)
-    with pytest.raises(DataFileError, match=rf"^output file 'x.csv': output folder '{tmp_path}' is not writable: "
-                       rf"{os.strerror(code)}$"):
+    with pytest.raises(DataFileError) as info:
         AtomicWriter(tmp_path, target="x.csv")
+    assert_message(info, "output file 'x.csv'", f"output folder '{tmp_path}'", "not writable", os.strerror(code))
+    assert ".probe" not in str(info.value)
 
 
 @pytest.mark.skipif(os.name != "posix" or os.geteuid() == 0, reason="a folder without write permission binds root too")

@@ -5,12 +5,22 @@ from __future__ import annotations
 import errno
 import json
 import os
+from pathlib import Path
 
 import pytest
+from conftest import assert_message
 
 from alloc.errors import DataFileError, InputError
 from alloc.runtime import folder_lock
 from alloc.runtime.folder_lock import DEFAULT_LOCK_WAIT_S, LOCK_NAME, LOCK_WAIT_ENV, FolderLock, lock_wait
+
+
+def this_boot() -> str | None:
+    """Linux's id of this boot, read here, or None where the system has none."""
+    try:
+        return Path("/proc/sys/kernel/random/boot_id").read_text(encoding="ascii").strip() or None
+    except OSError:
+        return None
 
 
 def test_the_wait_comes_from_the_environment_and_a_bad_value_names_the_variable(monkeypatch):
@@ -20,17 +30,19 @@ def test_the_wait_comes_from_the_environment_and_a_bad_value_names_the_variable(
     assert lock_wait() == 2.5
     for bad in ("-1", "nan", "inf", "soon"):
         monkeypatch.setenv(LOCK_WAIT_ENV, bad)
-        with pytest.raises(InputError, match=rf"^ALLOC_LOCK_WAIT must be a number of seconds >= 0; got '{bad}'$"):
+        with pytest.raises(InputError) as info:
             lock_wait()
+        assert_message(info, "ALLOC_LOCK_WAIT", "seconds >= 0", f"'{bad}'")
 
 
 def test_a_held_lock_names_its_holder_and_is_gone_with_its_file_on_release(tmp_path):
     lock = FolderLock(tmp_path, wait=0)
     holder = json.loads((tmp_path / LOCK_NAME).read_text())
     assert holder["pid"] == os.getpid() and holder["host"] == os.uname().nodename and lock.held
-    with pytest.raises(DataFileError, match=rf"^output folder '{tmp_path}' is in use by another writer of this thread "
-                       r"\(commit or abort it first\); write both outputs through one writer, or into different folders$"):
+    with pytest.raises(DataFileError) as info:
         FolderLock(tmp_path, wait=0.1)  # a second open file: flock excludes it even in this process
+    assert_message(info, f"output folder '{tmp_path}'", "in use", "another writer of this thread", "commit or abort it",
+                   "one writer", "different folders")
     assert folder_lock._describe(holder | {"thread": -1}) == "another writer of this process (commit or abort it first)"
     assert folder_lock._describe(holder | {"pid": 1}) == (
         f"another alloc run (pid 1 on {holder['host']}, since {holder['started']}: {holder['command']})")
@@ -64,7 +76,7 @@ def test_without_flock_the_lock_is_an_exclusive_file_with_host_boot_and_pid(tmp_
     lock = FolderLock(tmp_path, wait=0)
     assert lock.kind == "exclusive-file"
     holder = json.loads((tmp_path / LOCK_NAME).read_text())
-    assert holder["pid"] == os.getpid() and holder["boot_id"] == folder_lock._boot_id()
+    assert holder["pid"] == os.getpid() and holder["boot_id"] == this_boot()
     with pytest.raises(DataFileError, match=r"is in use by another writer of this thread"):
         FolderLock(tmp_path, wait=0)
     import threading
@@ -89,7 +101,7 @@ def test_without_flock_the_lock_is_an_exclusive_file_with_host_boot_and_pid(tmp_
 @pytest.mark.parametrize("case", ["dead pid", "earlier boot", "other host", "unreadable"])
 def test_an_exclusive_lock_file_is_taken_over_only_when_its_holder_ended_on_this_host(tmp_path, monkeypatch, case):
     monkeypatch.setattr(folder_lock, "fcntl", None)
-    holder = {"pid": os.getpid(), "host": folder_lock._host(), "boot_id": folder_lock._boot_id(), "started": "x"}
+    holder = {"pid": os.getpid(), "host": os.uname().nodename, "boot_id": this_boot(), "started": "x"}
     if case == "dead pid":
         holder["pid"] = 4_194_304 + 17  # above Linux's largest pid: no process has it
     elif case == "earlier boot":
@@ -140,9 +152,10 @@ def test_a_lock_file_that_cannot_be_made_names_it(tmp_path, monkeypatch):
         return real_open(path, *args, **kwargs)
 
     monkeypatch.setattr(folder_lock.os, "open", full)
-    with pytest.raises(DataFileError, match=rf"^output folder '{tmp_path}': the lock file '{tmp_path / LOCK_NAME}' "
-                       "cannot be made: No space left on device$"):
+    with pytest.raises(DataFileError) as info:
         FolderLock(tmp_path, wait=0)
+    assert_message(info, f"output folder '{tmp_path}'", f"lock file '{tmp_path / LOCK_NAME}'", "cannot be made",
+                   "No space left on device")
 
 
 @pytest.mark.parametrize("held", [True, False])

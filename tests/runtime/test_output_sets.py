@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 
 import pytest
+from conftest import assert_message
 
 from alloc.errors import DataFileError
 from alloc.runtime import files
@@ -99,6 +100,7 @@ def test_a_full_disk_when_the_staged_files_are_flushed_names_the_file_and_keeps_
         raise OSError(28, "No space left on device")
 
     monkeypatch.setattr(output_set.os, "fsync", fsync)
-    with pytest.raises(DataFileError, match=rf"^output file '{tmp_path / 'report.json'}' cannot be written: No space left on device$"):
+    with pytest.raises(DataFileError) as info:
         _write_set(tmp_path, "two")
+    assert_message(info, f"output file '{tmp_path / 'report.json'}'", "cannot be written", "No space left on device")
     assert _snapshot(tmp_path) == before

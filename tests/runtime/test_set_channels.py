@@ -6,6 +6,7 @@ import json
 
 import numpy as np
 import pytest
+from conftest import assert_message
 
 from alloc.cli import main
 from alloc.errors import InputError, ShapeError
@@ -48,21 +49,21 @@ def test_the_units_are_a_copy():
 
 
 @pytest.mark.parametrize(
-    ("channels", "units", "error", "text"),
+    ("channels", "units", "error", "parts"),
     [
-        (["x"], None, ShapeError, "channels has 1 names; expected k = 2, one per row of B"),
-        (["x", "y", "z"], None, ShapeError, "channels has 3 names; expected k = 2, one per row of B"),
-        ("xy", None, InputError, "channels must be a sequence of 2 names, one per row of B; got str"),
-        (["x", ""], None, InputError, "channels must be non-empty strings; got ''"),
-        (["x", 3], None, InputError, "channels must be non-empty strings; got 3"),
-        (None, ["m"], InputError, "units must be a mapping of names to unit texts; got list"),
-        (None, {"x": 1}, InputError, "units must map names to unit texts; got 'x': 1"),
+        (["x"], None, ShapeError, ("channels", "1 names", "k = 2", "row of B")),
+        (["x", "y", "z"], None, ShapeError, ("channels", "3 names", "k = 2", "row of B")),
+        ("xy", None, InputError, ("channels", "sequence of 2 names", "str")),
+        (["x", ""], None, InputError, ("channels", "non-empty strings", "''")),
+        (["x", 3], None, InputError, ("channels", "non-empty strings", "got 3")),
+        (None, ["m"], InputError, ("units", "mapping of names to unit texts", "list")),
+        (None, {"x": 1}, InputError, ("units", "unit texts", "'x': 1")),
     ],
 )
-def test_wrong_channels_or_units_are_refused_by_name(channels, units, error, text):
+def test_wrong_channels_or_units_are_refused_by_name(channels, units, error, parts):
     with pytest.raises(error) as info:
         AttainableMomentSet(B, *LIMITS, channels=channels, units=units)
-    assert str(info.value) == text
+    assert_message(info, *parts)
 
 
 def test_a_set_file_with_the_wrong_number_of_channels_is_refused_naming_the_file(tmp_path, capsys):

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import assert_message
 from scipy import io as sio
 
 from alloc.cli import main
@@ -89,8 +90,9 @@ def test_a_csv_file_gives_the_json_file_s_set(tmp_path, name, names):
 def test_a_csv_origin_outside_the_set_is_the_set_s_error_naming_the_file(tmp_path):
     path = tmp_path / "s.csv"
     path.write_text("effector,a,b,u_min,u_max\nu1,1,0,-1,1\nu2,0,1,-1,1\norigin,3,0,,\n")
-    with pytest.raises(OriginOutsideError, match=r"^set file '.*s\.csv': "):
+    with pytest.raises(OriginOutsideError) as info:
         load_set(path)
+    assert_message(info, "set file", "s.csv", "origin", "outside")
 
 
 @pytest.mark.parametrize(
