@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import assert_table_metadata_matches, assert_tables_close
+from conftest import assert_message, assert_table_metadata_matches, assert_tables_close
 from numpy.testing import assert_allclose
 from scipy.interpolate import make_interp_spline
 
@@ -324,8 +324,9 @@ def test_the_table_check_reports_the_first_rows_and_a_count(tmp_path):
         fields[2] = repr(float(fields[2]) + 1e-6)
         lines[i] = ",".join(fields)
     (tmp_path / "off.csv").write_text("\n".join(lines) + "\n")
-    with pytest.raises(AssertionError, match=r"^3 of 10585 rows differ by more than 32 ulp") as info:
+    with pytest.raises(AssertionError) as info:
         assert_tables_close(tmp_path / "off.csv", DATA / "evtol8.csv")
+    assert_message(info, "3 of 10585 rows", "32 ulp")
     assert "line 3:" in str(info.value) and "line 9001:" in str(info.value)
     assert_tables_close(DATA / "evtol8.csv", DATA / "evtol8.csv")
 

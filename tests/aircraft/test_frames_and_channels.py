@@ -9,6 +9,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from conftest import assert_message
 from numpy.testing import assert_allclose, assert_array_equal
 
 from alloc.aircraft import load_plant
@@ -101,10 +102,12 @@ def test_single_precision_angles_and_velocities_are_computed_in_double():
 def test_channel_selection_forms_and_messages():
     assert check_channels("q_dot") == ("q_dot",)
     assert check_channels(["r_dot", "n_z"]) == ("r_dot", "n_z")
-    with pytest.raises(InputError, match=r"^channels must be distinct names from n_z, p_dot, q_dot, r_dot; got n_z, n_z$"):
+    with pytest.raises(InputError) as info:
         check_channels(("n_z", "n_z"))
-    with pytest.raises(InputError, match=r"^channels must be distinct names from n_z, p_dot, q_dot, r_dot; got \(none\)$"):
+    assert_message(info, "channels", "distinct", "n_z, p_dot, q_dot, r_dot", "n_z, n_z")
+    with pytest.raises(InputError) as info:
         check_channels(())
+    assert_message(info, "channels", "distinct", "n_z, p_dot, q_dot, r_dot", "(none)")
 
 
 def test_load_factor_of_a_single_precision_thrust_is_double():

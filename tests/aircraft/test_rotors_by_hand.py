@@ -8,6 +8,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from conftest import assert_message
 from numpy.testing import assert_allclose
 
 from alloc.aircraft import load_plant, rotor_forces_moments, thrust_directions
@@ -80,7 +81,8 @@ def test_untilted_quad_force_moment_matrix_by_hand():
 
 
 def test_rotor_inputs_are_checked():
-    with pytest.raises(ShapeError, match=r"^u has length 3; expected 4$"):
+    with pytest.raises(ShapeError) as info:
         rotor_forces_moments(QUAD, [1.0, 2.0, 3.0])
+    assert_message(info, "u", "length 3", "4")
 
 

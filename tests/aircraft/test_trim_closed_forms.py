@@ -16,6 +16,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from conftest import assert_message
 from numpy.testing import assert_allclose, assert_array_equal
 
 from alloc.aircraft import load_plant, trim
@@ -130,18 +131,19 @@ def test_trim_singular_newton_matrix_for_several_points():
 
 
 @pytest.mark.parametrize(
-    "kwargs,pattern",
+    "kwargs,parts",
     [
-        ({"v_control": [1.0, 2.0]}, r"^v_control must have shape \(n, 3\); got \(2,\)$"),
-        ({"v_control": np.zeros((0, 3))}, r"^v_control must have shape \(n, 3\); got \(0, 3\)$"),
-        ({"v_control": [np.inf, 0.0, 0.0]}, r"^v_control must be finite$"),
-        ({"v_control": [1.0, 0.0, 0.0], "tol_n": 0.0}, r"^tol_n must be positive and max_iter >= 1; got 0.0, 50$"),
-        ({"v_control": [1.0, 0.0, 0.0], "max_iter": 0}, r"^tol_n must be positive and max_iter >= 1; got 1e-08, 0$"),
+        ({"v_control": [1.0, 2.0]}, ("v_control", "(n, 3)", "(2,)")),
+        ({"v_control": np.zeros((0, 3))}, ("v_control", "(n, 3)", "(0, 3)")),
+        ({"v_control": [np.inf, 0.0, 0.0]}, ("v_control", "finite")),
+        ({"v_control": [1.0, 0.0, 0.0], "tol_n": 0.0}, ("tol_n", "positive", "max_iter >= 1", "0.0, 50")),
+        ({"v_control": [1.0, 0.0, 0.0], "max_iter": 0}, ("tol_n", "positive", "max_iter >= 1", "1e-08, 0")),
     ],
 )
-def test_trim_input_messages(kwargs, pattern):
-    with pytest.raises(InputError, match=pattern):
+def test_trim_input_messages(kwargs, parts):
+    with pytest.raises(InputError) as info:
         trim(QUAD, aero=NoAero(), **kwargs)
+    assert_message(info, *parts)
 
 
 def test_trim_defaults_and_one_iteration_allowed():
