@@ -28,6 +28,7 @@ from ..errors import (
 )
 from . import zonotope as zt
 from .ams import AttainableMomentSet
+from .hull import box_corners
 
 __all__ = ["DEGENERATE_TOL", "MAX_CORNER_M", "MAX_CORNER_M_FORCED", "VERTEX_SOURCES", "hull_triangles"]
 
@@ -43,13 +44,6 @@ MAX_CORNER_M = 12
 MAX_CORNER_M_FORCED = 20
 #: The ways :func:`hull_triangles` can find the points it sends to qhull.
 VERTEX_SOURCES: tuple[str, ...] = ("auto", "corners", "minkowski", "ams")
-
-
-def _box_corners(u_min: np.ndarray, u_max: np.ndarray) -> np.ndarray:
-    """All 2^m corners of the box ``u_min <= u <= u_max``, shape (2^m, m)."""
-    m = u_min.size
-    bits = (np.arange(2**m)[:, None] >> np.arange(m)[None, :]) & 1
-    return np.where(bits == 1, u_max, u_min)
 
 
 def _hull_vertex_points(points: np.ndarray) -> np.ndarray:
@@ -228,7 +222,7 @@ def hull_triangles(
                 f"vertices='corners' enumerates the 2^m box corners; m = {m} exceeds the limit of "
                 f"{MAX_CORNER_M_FORCED} effectors: use vertices='minkowski'"
             )
-        points = _box_corners(u_min, u_max) @ B.T
+        points = box_corners(u_min, u_max) @ B.T
     elif source == "minkowski":
         points = _minkowski_points(generators, centre)
     else:

@@ -216,3 +216,14 @@ def test_box_corners_are_all_two_to_the_m_corners():
     assert corners.shape == (8, 3)
     want = {(a, b, c) for a in (0.0, 1.0) for b in (0.0, 2.0) for c in (-1.0, 1.0)}
     assert {tuple(row) for row in corners} == want
+
+
+def test_box_corners_are_every_corner_once():
+    """2^m rows, each a distinct corner (every coordinate at one of its two limits), for m = 1..5."""
+    for m in range(1, 6):
+        lo = -np.arange(1.0, m + 1)
+        hi = 10.0 * np.arange(1.0, m + 1)
+        corners = box_corners(lo, hi)
+        assert corners.shape == (2**m, m)
+        assert np.all((corners == lo) | (corners == hi))
+        assert np.unique(corners, axis=0).shape[0] == 2**m

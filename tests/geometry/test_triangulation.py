@@ -34,17 +34,6 @@ def _vertex_rows(tris: np.ndarray) -> set[tuple[float, ...]]:
 
 
 # ------------------------------------------------------------ points sent to qhull
-def test_box_corners_are_every_corner_once():
-    """2^m rows, each a distinct corner (every coordinate at one of its two limits), for m = 1..5."""
-    for m in range(1, 6):
-        lo = -np.arange(1.0, m + 1)
-        hi = 10.0 * np.arange(1.0, m + 1)
-        corners = tg._box_corners(lo, hi)
-        assert corners.shape == (2**m, m)
-        assert np.all((corners == lo) | (corners == hi))
-        assert np.unique(corners, axis=0).shape[0] == 2**m
-
-
 def test_minkowski_points_are_exactly_the_vertices():
     """Generic m generators in R^3: m (m - 1) + 2 vertices, the same points as qhull's vertices of all 2^m corners."""
     for m in (4, 6, 9):
