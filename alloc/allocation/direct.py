@@ -27,15 +27,16 @@ from ..geometry import zonotope as zt
 from ..geometry.ams import AttainableMomentSet
 from ..rays import hrep_scale, lp, solve_rays
 
-__all__ = ["DIRECT_SOLVERS", "AllocationResult", "check_direct_solver", "direct_allocation", "resolve_direct_solver"]
+__all__ = ["DIRECT_SOLVERS", "FORMER_SOLVER_NAMES", "AllocationResult", "check_direct_solver", "direct_allocation", "resolve_direct_solver"]
 
 #: The solvers of direct allocation, named as :mod:`alloc.rays` names its methods: ``"auto"`` (the default:
 #: ``"hrep"`` when the set's facets were built, else ``"lp:highs"``), ``"hrep"`` (the closed form on the
 #: bounding facet) and every LP method.
 DIRECT_SOLVERS: tuple[str, ...] = ("auto", "hrep") + lp.LP_METHODS
 
-#: The name ``"hrep"`` had before the solvers took the ray methods' names; still accepted, with a DeprecationWarning.
-_FORMER_NAMES: dict[str, str] = {"geometric": "hrep"}
+#: The name ``"hrep"`` had before the solvers took the ray methods' names; still accepted (with a DeprecationWarning
+#: in the library; the command line maps it silently).
+FORMER_SOLVER_NAMES: dict[str, str] = {"geometric": "hrep"}
 
 
 @dataclass(frozen=True, repr=False)
@@ -163,8 +164,8 @@ def check_direct_solver(solver: object) -> str:
 
     The former name ``"geometric"`` gives ``"hrep"`` with a :class:`DeprecationWarning`.
     """
-    if isinstance(solver, str) and solver in _FORMER_NAMES:
-        new = _FORMER_NAMES[solver]
+    if isinstance(solver, str) and solver in FORMER_SOLVER_NAMES:
+        new = FORMER_SOLVER_NAMES[solver]
         warnings.warn(f"the direct-allocation solver {solver!r} is now called {new!r}, as alloc.rays names it",
                       DeprecationWarning, stacklevel=3)
         return new

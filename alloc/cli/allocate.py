@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..allocation.direct import DIRECT_SOLVERS
+from ..allocation.direct import DIRECT_SOLVERS, FORMER_SOLVER_NAMES
 from ..allocation.registry import ALLOCATORS
 from ..errors import AllocError
 from ._args import option_arg, options_record, parse_options
@@ -19,8 +19,6 @@ __all__ = ["ALLOCATOR_CONVENTION", "ALLOCATOR_NOTES", "CONVENTION", "METHOD_CHOI
 
 #: ``--method`` choices: every allocator of the registry, then the direct-allocation solvers (each meaning
 #: ``direct`` by that solver, as ``--option solver=...`` does).
-#: The former name of the facet solver ``"hrep"``, still accepted on the command line (and written as ``"hrep"``).
-FORMER_SOLVER_NAMES: dict[str, str] = {"geometric": "hrep"}
 METHOD_CHOICES: tuple[str, ...] = tuple(ALLOCATORS) + DIRECT_SOLVERS + tuple(FORMER_SOLVER_NAMES)
 
 #: How ``alloc allocate`` writes moments (the ``convention`` field of its JSON; the same for its CSV).
