@@ -22,6 +22,10 @@ from alloc.errors import InputError
 EVTOL = load_plant("evtol8")
 QUAD = load_plant("quad4")
 FAST = Requirements(n_phi=3, n_theta=3, n_beta=(6, 6, 12))
+#: The keys of one failure row (nominal or a case), in the order the reports write them.
+ROW_KEYS = ["case", "rotors", "kind", "hover_possible", "hover_violation", "mean_margin", "min_margin", "failure_percent",
+            "controllable", "disturbance_scale", "required_scale", "disturbance_points_outside", "acai", "hover_distance",
+            "directional_controllable", "directional_min_margin", "grid_controllable", "verdict_reason"]
 
 
 # ------------------------------------------------------------------------ failures and their limits
@@ -343,26 +347,7 @@ def test_a_lost_hover_case_reports_zero_scales_and_no_margins(quad_analysis):
         )
         assert case.stats.failure_percent == 100.0 and np.isnan(case.stats.mean_margin)
         row = case.to_dict()
-        assert list(row) == [
-            "case",
-            "rotors",
-            "kind",
-            "hover_possible",
-            "hover_violation",
-            "mean_margin",
-            "min_margin",
-            "failure_percent",
-            "controllable",
-            "disturbance_scale",
-            "required_scale",
-            "disturbance_points_outside",
-            "acai",
-            "hover_distance",
-            "directional_controllable",
-            "directional_min_margin",
-            "grid_controllable",
-            "verdict_reason",
-        ]
+        assert list(row) == ROW_KEYS
         assert row["hover_distance"] == -case.acai > 0 and row["directional_controllable"] is False
         assert (
             row["case"]
@@ -400,26 +385,7 @@ def test_rows_and_csv_of_an_analysis(quad_analysis):
     rows = quad_analysis.rows()
     nominal = quad_analysis.nominal
     first = rows[0]
-    assert list(first) == [
-        "case",
-        "rotors",
-        "kind",
-        "hover_possible",
-        "hover_violation",
-        "mean_margin",
-        "min_margin",
-        "failure_percent",
-        "controllable",
-        "disturbance_scale",
-        "required_scale",
-        "disturbance_points_outside",
-        "acai",
-        "hover_distance",
-        "directional_controllable",
-        "directional_min_margin",
-        "grid_controllable",
-        "verdict_reason",
-    ]
+    assert list(first) == ROW_KEYS
     # the certificate was not asked for: the nominal directional verdict is undecided, "not computed"
     assert first["directional_controllable"] is None and "not computed" in first["verdict_reason"]
     assert first["grid_controllable"] is nominal.grid_controllable and first["hover_distance"] == 0.0
