@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 
+from .errors import InputError
+
 __all__ = ["DURATION_STYLES", "finite_or_none", "format_duration", "readonly"]
 
 
@@ -76,8 +78,6 @@ def format_duration(seconds: float, style: str = "si", *, digits: int = 3) -> st
         For an unknown ``style``.
     """
     if style not in DURATION_STYLES:
-        from .errors import InputError
-
         raise InputError(f"style must be one of {', '.join(DURATION_STYLES)}; got {style!r}")
     x = float(seconds)
     if not math.isfinite(x) or x < 0:
